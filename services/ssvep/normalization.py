@@ -55,3 +55,105 @@ class RestNormalizer:
         out.scale_ = self.scale_[columns]
         out.n_windows_ = self.n_windows_
         return out
+
+
+class StreamingRest:
+    """Rest z-scores for a stream of windows: fit on the first ``n_initial`` windows, then optionally
+    refit every ``refit_every`` windows on the last ``history`` windows.
+
+    The first ``n_initial`` windows are the rest calibration (the user is asked to rest). Refitting
+    on *every* later window, labelled or not, tracks a user whose background drifts and replaces
+    a 30 s estimate by a minutes-long one; windows where the user attended a stimulus are a
+    minority per class (a few percent of a session each), which median and MAD absorb. The
+    failure mode is the safe one: a class attended for most of the history gets a larger scale,
+    so its z-scores fall and it is selected less readily.
+    """
+
+    def __init__(self, n_initial: int, refit_every: int = 0, history: int = 0) -> None:
+        if n_initial < 1:
+            raise ValueError(f"n_initial must be >= 1, got {n_initial}")
+        if refit_every < 0 or (refit_every and history < n_initial):
+            raise ValueError(
+                f"refit_every must be >= 0 and history >= n_initial ({n_initial}), got {refit_every}, {history}"
+            )
+        self.n_initial = n_initial
+        self.refit_every = refit_every
+        self.history = history
+        self.normalizer: RestNormalizer | None = None
+        self._seen: list[np.ndarray] = []
+        self._initial = np.empty((0, 0))
+        self._since_fit = 0
+        self.refits = 0
+
+    @property
+    def fitted(self) -> bool:
+        return self.normalizer is not None
+
+    def push(self, scores: np.ndarray) -> np.ndarray | None:
+        """Add one window's scores (n_classes,); its z-scores, or ``None`` while calibrating."""
+        scores = np.asarray(scores, dtype=float)
+        if self.normalizer is None:
+            self._seen.append(scores)
+            if len(self._seen) >= self.n_initial:
+                self._initial = np.array(self._seen)
+                self.normalizer = RestNormalizer().fit(self._initial)
+                if not self.refit_every:
+                    self._seen = []
+            return None
+        z = self.normalizer.transform(scores)
+        if self.refit_every:
+            self._seen.append(scores)
+            del self._seen[: max(0, len(self._seen) - self.history)]
+            self._since_fit += 1
+            if self._since_fit >= self.refit_every:
+                self.normalizer = RestNormalizer().fit(np.array(self._seen))
+                self._since_fit = 0
+                self.refits += 1
+        return z
+
+    def calibration_block(self) -> np.ndarray:
+        """z-scores of the calibration windows under the first fit (n_initial, n_classes)."""
+        if self.normalizer is None:
+            raise RuntimeError("not fitted yet")
+        return RestNormalizer().fit(self._initial).transform(self._initial)
+
+
+class CombinedRest:
+    """Rest z-scores of one decoder, or of several decoders on the same window combined.
+
+    With several parts (e.g. ensemble TRCA and filter-bank CCA), each part is z-scored against
+    rest on its own, the parts are summed and divided by ``sqrt(n_parts)``, and that sum is
+    z-scored against rest again, so the decision rule sees one z-score per class on the rest
+    scale whatever the parts' correlation. Each stage refits as :class:`StreamingRest`.
+    """
+
+    def __init__(self, n_parts: int, n_initial: int, refit_every: int = 0, history: int = 0) -> None:
+        if n_parts < 1:
+            raise ValueError(f"n_parts must be >= 1, got {n_parts}")
+        self._parts = [StreamingRest(n_initial, refit_every, history) for _ in range(n_parts)]
+        self._combined = StreamingRest(n_initial, refit_every, history) if n_parts > 1 else None
+
+    @property
+    def calibrated(self) -> bool:
+        return self._parts[-1].fitted and (self._combined is None or self._combined.fitted)
+
+    @property
+    def refits(self) -> int:
+        return self._parts[0].refits
+
+    def push(self, part_scores: list[np.ndarray]) -> np.ndarray | None:
+        """One window's scores from each part; the (combined) z-scores, or ``None`` while calibrating."""
+        if len(part_scores) != len(self._parts):
+            raise ValueError(f"expected scores of {len(self._parts)} parts, got {len(part_scores)}")
+        was_fitted = self._parts[0].fitted
+        zs = [part.push(s) for part, s in zip(self._parts, part_scores, strict=True)]
+        if self._combined is None:
+            return zs[0]
+        if not was_fitted:
+            if self._parts[0].fitted:  # calibration just ended: fit the combined stage on the same windows
+                block = sum(p.calibration_block() for p in self._parts) / np.sqrt(len(self._parts))
+                for row in block:
+                    self._combined.push(row)
+            return None
+        combined = sum(z for z in zs if z is not None) / np.sqrt(len(self._parts))
+        return self._combined.push(combined)
