@@ -15,7 +15,7 @@ from services.ssvep.fbcca import FilterBankCCA
 from services.ssvep.filterbank import FilterBankDesign, filter_continuous, subband_weights
 from services.ssvep.itr import wolpaw_bits_per_selection, wolpaw_itr_bits_per_min
 from services.ssvep.references import usable_harmonics
-from services.ssvep.trca import TRCA
+from services.ssvep.trca import TRCA, fractional_slice, phase_offset_samples
 
 FS = 256.0
 FREQS = (6.0, 8.0, 9.0, 10.0)
@@ -147,6 +147,35 @@ def test_trca_input_errors_are_named() -> None:
         TRCA(FREQS, 1.5).fit(x, np.array([0, 1, 2, 3]))
 
 
+@pytest.mark.parametrize("ensemble", [True, False])
+def test_trca_tails_match_a_direct_computation_and_the_whole_window(ensemble: bool) -> None:
+    """Tail scores from cumulative sums equal the correlation of each window tail with the
+    matching stretch of its phase-aligned template, computed directly; the whole-window tail is
+    decision_function."""
+    x, y, phases, _ = phase_locked_session(33, 4)
+    trca = TRCA(FREQS, 1.5, FS, ensemble=ensemble).fit(x[:12], y[:12], phases[:12])
+    n = trca.window_samples
+    window, start = x[12:14, :, :, :n], phases[12:14]
+    tails = trca.tail_decision_function(window, start, (n, 320, 256))
+    np.testing.assert_allclose(tails[:, 0], trca.decision_function(window, start), atol=1e-12)
+    for j, t in ((1, 320), (2, 256)):
+        direct = np.zeros((2, 4))
+        for i in range(2):
+            for m in range(trca.n_bands):
+                for k, f in enumerate(FREQS):
+                    offset = phase_offset_samples(start[i, k], f, FS)
+                    template = fractional_slice(trca.templates_[m, k], offset, n)[:, n - t :]
+                    w = trca.filters_[m] if ensemble else trca.filters_[m, k][None]
+                    a, b = w @ window[i, m, :, n - t :], w @ template
+                    a = a - a.mean(axis=1, keepdims=True)
+                    b = b - b.mean(axis=1, keepdims=True)
+                    direct[i, k] += trca.weights_[m] * np.sum(a * b) / np.sqrt(np.sum(a * a) * np.sum(b * b))
+        np.testing.assert_allclose(tails[:, j], direct, atol=1e-9)
+    assert np.argmax(tails[0, 2]) == y[12] and np.argmax(tails[1, 2]) == y[13]
+    with pytest.raises(DecoderInputError, match="tails must be"):
+        trca.tail_decision_function(window, start, (n + 1,))
+
+
 def test_wolpaw_itr() -> None:
     assert wolpaw_bits_per_selection(1.0, 4) == pytest.approx(2.0)
     assert wolpaw_bits_per_selection(0.25, 4) == 0.0
@@ -154,3 +183,28 @@ def test_wolpaw_itr() -> None:
     assert wolpaw_itr_bits_per_min(1.0, 4, 1.0, 0.5) == pytest.approx(80.0)
     with pytest.raises(ValueError, match="accuracy"):
         wolpaw_bits_per_selection(1.2, 4)
+
+
+def test_folded_templates_equal_plain_ones_on_a_periodic_response_and_are_less_noisy() -> None:
+    """Folding averages a template over the epochs' later stimulus periods too: on a noise-free
+    periodic response it changes nothing; with noise it brings the template closer to the truth."""
+    rng = np.random.default_rng(5)
+    n_samples = 4 * int(FS)
+    t = np.arange(n_samples) / FS
+    clean = np.stack(
+        [np.sin(2 * np.pi * f * t) + 0.4 * np.sin(4 * np.pi * f * t + 0.3) for f in FREQS]
+    )  # (4 classes, n): zero phase at sample 0, periodic in each class's frequency
+    topography = np.linspace(1.0, 0.3, 8)[:, None]
+    y = np.repeat(np.arange(4), 6)
+    epochs_clean = np.stack([np.repeat((topography * clean[k])[None], 5, axis=0) for k in y])
+    noisy = epochs_clean + rng.normal(0.0, 2.0, size=epochs_clean.shape)
+    length = TRCA(FREQS, 1.0, FS).template_samples()
+    truth = np.stack([epochs_clean[y == k][0, :, :, :length] for k in range(4)], axis=1)
+    plain_clean = TRCA(FREQS, 1.0, FS).fit(epochs_clean, y)
+    fold_clean = TRCA(FREQS, 1.0, FS, fold_periods=True).fit(epochs_clean, y)
+    np.testing.assert_allclose(fold_clean.templates_, plain_clean.templates_, atol=0.02)  # interpolation only
+    plain = TRCA(FREQS, 1.0, FS).fit(noisy, y)
+    folded = TRCA(FREQS, 1.0, FS, fold_periods=True).fit(noisy, y)
+    error_plain = np.sqrt(np.mean((plain.templates_ - truth) ** 2))
+    error_folded = np.sqrt(np.mean((folded.templates_ - truth) ** 2))
+    assert error_folded < 0.5 * error_plain

@@ -76,6 +76,10 @@ class TRCA:
     filters_from_whole_epoch : bool
         Fit the spatial filters on the whole (aligned) calibration epochs rather than only on the
         window length; templates always cover the window (plus one period).
+    fold_periods : bool
+        Average each template also over the later whole stimulus periods of the epochs (needs
+        ``filters_from_whole_epoch``-length epochs): a 4 s epoch holds 8-17 copies of a 2 s
+        template at 6-10 Hz, so the template is far less noisy than a mean of 6 epochs.
     """
 
     def __init__(
@@ -89,6 +93,7 @@ class TRCA:
         weight_b: float = 0.25,
         max_power_ratio: float = 3.0,
         filters_from_whole_epoch: bool = True,
+        fold_periods: bool = False,
     ) -> None:
         self.frequencies_hz = frequencies_hz
         self.window_s = window_s
@@ -99,6 +104,7 @@ class TRCA:
         self.weight_b = weight_b
         self.max_power_ratio = max_power_ratio
         self.filters_from_whole_epoch = filters_from_whole_epoch
+        self.fold_periods = fold_periods
 
     @property
     def window_samples(self) -> int:
@@ -154,7 +160,9 @@ class TRCA:
                 keep[y == k] = True
         self.rejected_trials_ = np.flatnonzero(~keep)
         aligned, y = aligned[keep], y[keep]
-        self.templates_ = np.stack([aligned[y == k, :, :, :length].mean(axis=0) for k in range(n_classes)], axis=1)
+        self.templates_ = np.stack(
+            [self._class_template(aligned[y == k], self.frequencies_hz[k], length) for k in range(n_classes)], axis=1
+        )
         # templates_: (n_bands, n_classes, n_channels, length)
         filters = np.empty((self.n_bands, n_classes, X.shape[2]))
         for m in range(self.n_bands):
@@ -165,16 +173,42 @@ class TRCA:
         self.classes_ = np.arange(n_classes)
         return self
 
+    def _class_template(self, epochs: np.ndarray, frequency_hz: float, length: int) -> np.ndarray:
+        """Mean of one class's phase-aligned epochs (n, n_bands, n_channels, n_samples), first ``length``
+        samples; with ``fold_periods``, also averaged over every whole stimulus period the epochs hold
+        beyond ``length`` (the response is periodic in the stimulus, so the copies agree)."""
+        if not self.fold_periods:
+            return epochs[..., :length].mean(axis=0)
+        period = self.sample_rate_hz / frequency_hz
+        shifts = [j * period for j in range(int((epochs.shape[-1] - length - 1) // period) + 1)]
+        return np.mean([fractional_slice(epochs, d, length).mean(axis=0) for d in shifts], axis=0)
+
     def decision_function(self, X: np.ndarray, start_phase_rad: np.ndarray | None = None) -> np.ndarray:
         """Weighted sub-band correlations with each class's template, shape (n_trials, n_classes).
 
         ``start_phase_rad`` (n_trials, n_classes): each stimulus's phase at each window's first sample.
         """
         X = as_banded(X, self.n_bands)
+        return self.tail_decision_function(X, start_phase_rad, (X.shape[-1],))[:, 0]
+
+    def tail_decision_function(
+        self, X: np.ndarray, start_phase_rad: np.ndarray | None, tails: Sequence[int]
+    ) -> np.ndarray:
+        """Scores of the newest ``t`` samples of each window for each ``t`` in ``tails``, shape
+        (n_trials, n_tails, n_classes), from one projection of the whole window.
+
+        A tail is compared with the matching stretch of the whole window's phase-aligned template
+        (the stretch that starts ``n - t`` samples in), so it stays phase-locked; it is centred on
+        its own. With ``tails == (n,)`` this is :meth:`decision_function`. Tail sums come from
+        cumulative sums, so extra tails cost little.
+        """
+        X = as_banded(X, self.n_bands)
         n_trials, _, _, n = X.shape
         n_classes = len(self.frequencies_hz)
         if n > self.window_samples:
             raise DecoderInputError(f"windows of {n} samples are longer than the fitted window ({self.window_samples})")
+        if not tails or any(not 2 <= t <= n for t in tails):
+            raise DecoderInputError(f"tails must be between 2 and the window's {n} samples, got {list(tails)}")
         phases = (
             np.zeros((n_trials, n_classes)) if start_phase_rad is None else np.asarray(start_phase_rad, dtype=float)
         )
@@ -184,23 +218,31 @@ class TRCA:
             [phase_offset_samples(phases[:, k], f, self.sample_rate_hz) for k, f in enumerate(self.frequencies_hz)],
             axis=1,
         )
-        scores = np.zeros((n_trials, n_classes))
+        t = np.asarray(tails, dtype=float)
+        last = np.asarray(tails, dtype=int) - 1
+
+        whole = list(tails) == [n]
+
+        def tail_sums(v: np.ndarray) -> np.ndarray:  # (..., n) -> (..., n_tails): sums over the newest t samples
+            return v.sum(axis=-1, keepdims=True) if whole else np.cumsum(v[..., ::-1], axis=-1)[..., last]
+
+        scores = np.zeros((n_trials, len(tails), n_classes))
         for i in range(n_trials):
             for m in range(self.n_bands):
-                x = X[i, m] - X[i, m].mean(axis=1, keepdims=True)
-                if self.ensemble:
-                    w_all = self.filters_[m].T  # (n_channels, n_classes)
-                    projected = w_all.T @ x
-                for k in range(n_classes):
-                    template = fractional_slice(self.templates_[m, k], offsets[i, k], n)
-                    template = template - template.mean(axis=1, keepdims=True)
-                    if self.ensemble:
-                        a, b = projected.ravel(), (w_all.T @ template).ravel()
-                    else:
-                        w = self.filters_[m, k]
-                        a, b = w @ x, w @ template
-                    denom = np.sqrt(np.dot(a, a) * np.dot(b, b)) + 1e-12
-                    scores[i, k] += self.weights_[m] * float(np.dot(a, b) / denom)
+                templates = np.stack(
+                    [fractional_slice(self.templates_[m, k], offsets[i, k], n) for k in range(n_classes)]
+                )  # (n_classes, n_channels, n)
+                if self.ensemble:  # every class's filter on every class: rows = filters
+                    a = (self.filters_[m] @ X[i, m])[None]  # (1, n_filters, n)
+                    b = np.einsum("fc,kcs->kfs", self.filters_[m], templates)  # (n_classes, n_filters, n)
+                else:  # class k's own filter only: one row per class
+                    a = np.einsum("kc,cs->ks", self.filters_[m], X[i, m])[:, None]
+                    b = np.einsum("kc,kcs->ks", self.filters_[m], templates)[:, None]
+                sa, sb = tail_sums(a), tail_sums(b)
+                cov = np.sum(tail_sums(a * b) - sa * sb / t, axis=1)  # (n_classes, n_tails)
+                var_a = np.sum(tail_sums(a * a) - sa * sa / t, axis=1)
+                var_b = np.sum(tail_sums(b * b) - sb * sb / t, axis=1)
+                scores[i] += self.weights_[m] * (cov / (np.sqrt(var_a * var_b) + 1e-12)).T
         return scores
 
     def predict(self, X: np.ndarray, start_phase_rad: np.ndarray | None = None) -> np.ndarray:
