@@ -42,6 +42,9 @@ class CalibrationConfig:
     epoch_s: float = 4.0
     """Epoch length used for fitting [s], from ``allowance_s`` after the cue; at least ``window_s + 0.5``."""
     rest_before_s: float = 10.0
+    fold_periods: bool = True
+    """Average each template over every stimulus period the 4 s epochs hold (see
+    :class:`services.ssvep.trca.TRCA`); ``False`` gives Nakanishi's plain mean of the epochs."""
     frequencies_hz: tuple[float, ...] = (6.0, 8.0, 9.0, 10.0)
     sample_rate_hz: float = 256.0
 
@@ -72,4 +75,5 @@ def calibrate(subject_seed: int, cfg: CalibrationConfig | None = None, session_s
     epochs = np.stack([filtered[:, :, i : i + n] for i in idx])
     start_times = [recording.start_time_s + i / fs for i in idx]  # the sample actually taken
     phases = np.stack([[s.phase_rad(t0) for s in stimuli] for t0 in start_times])
-    return TRCA(cfg.frequencies_hz, cfg.window_s, fs, ensemble=True).fit(epochs, order, phases)
+    model = TRCA(cfg.frequencies_hz, cfg.window_s, fs, ensemble=True, fold_periods=cfg.fold_periods)
+    return model.fit(epochs, order, phases)

@@ -106,5 +106,22 @@ class DecisionRule:
             self._blocked = None
 
 
-ETRCA_DECISION = DecisionConfig(threshold_z=3.0, margin_z=1.0, agreeing_windows=3, dead_time_s=1.5)
-"""The rule for the calibrated ensemble-TRCA decoder (``--decoder etrca``); see docs/bci.md for how it was tuned."""
+ETRCA_DECISION = DecisionConfig(threshold_z=3.5, margin_z=1.0, agreeing_windows=3, dead_time_s=1.5)
+"""The rule for the calibrated ensemble-TRCA decoder (``--decoder etrca``), tuned on the development
+subjects for folded templates (the calibration default; z 3.0 suited the plain templates); see
+docs/bci.md."""
+
+HYBRID_DECISION = DecisionConfig(threshold_z=3.5, margin_z=1.0, agreeing_windows=3, dead_time_s=1.5)
+"""The rule for ensemble TRCA and filter-bank CCA combined (``--decoder etrca+fbcca``: 2 s windows,
+eTRCA on five nested tails, folded templates, rest statistics refitted every 5 s). Chosen on the
+development subjects (seeds 0-23, closed loop): 2 agreeing windows gave 84.9 % within 2.5 s at
+0.31 false activations/min, 3 windows 82.1 % at 0.25/min; the 3-window rule keeps a margin below
+the 0.3/min limit. docs/bci.md has the grid and the unseen subjects' figures."""
+
+DEFAULT_RULES: dict[str, DecisionConfig] = {
+    "fbcca": DecisionConfig(),
+    "cca": DecisionConfig(),
+    "etrca": ETRCA_DECISION,
+    "etrca+fbcca": HYBRID_DECISION,
+}
+"""Each online decoder's default rule (their z-scores have different tails, so one rule does not fit all)."""

@@ -1,8 +1,10 @@
 """``surrogate ssvep``: decode SSVEP from ``bci/eeg`` into ``bci/scores`` and ``bci/intent``.
 
 Subscribes ``bci/eeg`` and ``ui/stimuli``; every ``hop_s`` of EEG it classifies the last
-``window_s`` with filter-bank CCA (or CCA, or with ``--decoder etrca --model PATH`` the calibrated
-ensemble TRCA, windows of the model's length aligned to each stimulus's phase) and publishes the per-stimulus scores; it publishes an
+``window_s`` with filter-bank CCA (or CCA; or with ``--decoder etrca --model PATH`` the calibrated
+ensemble TRCA, windows of the model's length aligned to each stimulus's phase; or with
+``--decoder etrca+fbcca --model PATH`` both on the same window, their rest z-scores summed) and
+publishes the per-stimulus scores; it publishes an
 intent only when :class:`services.ssvep.decision.DecisionRule` is confident. The first
 ``rest_calibration_s`` of EEG calibrate the per-class normalisation: the user should rest then.
 Every dropped chunk and every reset is logged with its reason; the service keeps running.
@@ -26,14 +28,25 @@ from services.bus_api import Bus
 from services.eeg.stimuli import timings_from_set
 from services.runtime import service_main
 from services.ssvep.calibration import CALIBRATION_SESSION_OFFSET, CalibrationConfig, calibrate
-from services.ssvep.decision import ETRCA_DECISION, DecisionConfig
-from services.ssvep.online import ONLINE_DECODERS, Chunk, OnlineDecoder, OnlineDecoderConfig, WindowResult
+from services.ssvep.decision import DEFAULT_RULES, DecisionConfig
+from services.ssvep.online import (
+    CALIBRATED_DECODERS,
+    DEFAULT_REST_REFIT_S,
+    ONLINE_DECODERS,
+    Chunk,
+    OnlineDecoder,
+    OnlineDecoderConfig,
+    WindowResult,
+)
 from services.ssvep.trca_model import ModelFileError, load_model, save_model
 from services.subscription import Received
 
 log = logging.getLogger("surrogate.ssvep")
 _DEFAULTS = OnlineDecoderConfig()
-_DECISION = DecisionConfig()
+
+
+def _per_decoder(attr: str) -> str:
+    return ", ".join(f"{name} {getattr(rule, attr)}" for name, rule in DEFAULT_RULES.items())
 
 
 class SsvepConfig(BaseModel):
@@ -46,23 +59,36 @@ class SsvepConfig(BaseModel):
     rest_calibration_s: float = Field(
         _DEFAULTS.rest_calibration_s, gt=0, description="initial rest used to normalise scores [s]"
     )
-    model: str = Field("", description="etrca: model file from `surrogate ssvep calibrate` (sets the window length)")
-    threshold_z: float | None = Field(
+    rest_refit_s: float | None = Field(
         None,
-        description=f"z-score a window needs to vote; default {_DECISION.threshold_z} (etrca {ETRCA_DECISION.threshold_z})",
+        ge=0,
+        description="refit the rest statistics every this many seconds on the last --rest-history-s (0: keep "
+        "the first fit); default per decoder: " + ", ".join(f"{k} {v:g}" for k, v in DEFAULT_REST_REFIT_S.items()),
+    )
+    rest_history_s: float = Field(
+        _DEFAULTS.rest_history_s, gt=0, description="windows the rest statistics are refitted on [s]"
+    )
+    model: str = Field(
+        "",
+        description="etrca, etrca+fbcca: model file from `surrogate ssvep calibrate` (sets the window length)",
+    )
+    threshold_z: float | None = Field(
+        None, description=f"z-score a window needs to vote; default per decoder: {_per_decoder('threshold_z')}"
     )
     margin_z: float | None = Field(
         None,
         ge=0,
-        description=f"lead over the runner-up a window needs to vote; default {_DECISION.margin_z} (etrca {ETRCA_DECISION.margin_z})",
+        description=f"lead over the runner-up a window needs to vote; default per decoder: {_per_decoder('margin_z')}",
     )
     agreeing_windows: int | None = Field(
         None,
         ge=1,
-        description=f"consecutive agreeing votes for a command; default {_DECISION.agreeing_windows} (etrca {ETRCA_DECISION.agreeing_windows})",
+        description=f"consecutive agreeing votes for a command; default per decoder: {_per_decoder('agreeing_windows')}",
     )
     dead_time_s: float | None = Field(
-        None, ge=0, description=f"no command this long after a command [s]; default {_DECISION.dead_time_s}"
+        None,
+        ge=0,
+        description=f"no command this long after a command [s]; default per decoder: {_per_decoder('dead_time_s')}",
     )
     sample_rate_hz: float = Field(_DEFAULTS.sample_rate_hz, gt=0, description="expected EEG sampling rate [Hz]")
 
@@ -75,9 +101,9 @@ class SsvepConfig(BaseModel):
 
     @model_validator(mode="after")
     def _model_readable(self) -> SsvepConfig:
-        if self.decoder == "etrca":
+        if self.decoder in CALIBRATED_DECODERS:
             if not self.model:
-                raise ValueError("decoder 'etrca' needs --model PATH (from `surrogate ssvep calibrate`)")
+                raise ValueError(f"decoder {self.decoder!r} needs --model PATH (from `surrogate ssvep calibrate`)")
             try:
                 load_model(self.model, _DEFAULTS.frequencies_hz, self.sample_rate_hz, _DEFAULTS.channel_names)
             except ModelFileError as exc:
@@ -85,7 +111,7 @@ class SsvepConfig(BaseModel):
         return self
 
     def decision(self) -> DecisionConfig:
-        base = ETRCA_DECISION if self.decoder == "etrca" else _DECISION
+        base = DEFAULT_RULES[self.decoder]
         return DecisionConfig(
             base.threshold_z if self.threshold_z is None else self.threshold_z,
             base.margin_z if self.margin_z is None else self.margin_z,
@@ -101,6 +127,8 @@ class SsvepConfig(BaseModel):
             hop_s=self.hop_s,
             n_harmonics=self.n_harmonics,
             rest_calibration_s=self.rest_calibration_s,
+            rest_refit_s=DEFAULT_REST_REFIT_S[self.decoder] if self.rest_refit_s is None else self.rest_refit_s,
+            rest_history_s=max(self.rest_history_s, self.rest_calibration_s),
             decision=self.decision(),
             model_path=self.model,
         )
@@ -232,7 +260,13 @@ def calibrate_main(argv: list[str]) -> int:
     parser.add_argument("--subject-seed", type=int, required=True, help="the subject (as `surrogate eeg --seed`)")
     parser.add_argument("--preset", default=d.preset, help="SNR preset: weak, typical, good")
     parser.add_argument("--trials-per-class", type=int, default=d.trials_per_class)
-    parser.add_argument("--window-s", type=float, default=d.window_s, help="window the model will classify online [s]")
+    parser.add_argument(
+        "--window-s",
+        type=float,
+        default=d.window_s,
+        help=f"window the model will classify online [s] (default {d.window_s}, for --decoder etrca; "
+        "2.0 for etrca+fbcca)",
+    )
     parser.add_argument(
         "--epoch-s", type=float, default=d.epoch_s, help="fitted epoch per trial, from --allowance-s after the cue [s]"
     )
@@ -245,6 +279,12 @@ def calibrate_main(argv: list[str]) -> int:
         default=None,
         help="calibration session seed; default subject seed + 7,000,000 (never an online session's)",
     )
+    parser.add_argument(
+        "--no-fold",
+        action="store_true",
+        help="templates as the plain mean of the epochs (Nakanishi 2018) rather than also folded over "
+        "every stimulus period the epochs hold",
+    )
     parser.add_argument("--out", required=True, help="model file to write (.npz)")
     args = parser.parse_args(argv)
     cfg = CalibrationConfig(
@@ -253,6 +293,7 @@ def calibrate_main(argv: list[str]) -> int:
         window_s=args.window_s,
         allowance_s=args.allowance_s,
         epoch_s=args.epoch_s,
+        fold_periods=not args.no_fold,
     )
     model = calibrate(args.subject_seed, cfg, args.session_seed)
     session = args.subject_seed + CALIBRATION_SESSION_OFFSET if args.session_seed is None else args.session_seed

@@ -4,8 +4,10 @@ Pure logic behind ``surrogate ssvep`` (no bus): check each chunk, filter it caus
 window, decode every ``hop_s``, normalise against rest, and let :class:`DecisionRule` decide.
 
 - Rest calibration: the first ``rest_calibration_s`` of decoded windows (the user is asked to rest;
-  nothing is labelled) fit the per-class :class:`RestNormalizer`; no command is issued before.
-  Median and MAD keep a few glances at a stimulus from moving the statistics.
+  nothing is labelled) fit the per-class rest statistics (:mod:`services.ssvep.normalization`);
+  no command is issued before. Median and MAD keep a few glances at a stimulus from moving them.
+  With ``rest_refit_s`` they are refitted on the last ``rest_history_s`` of windows as the session
+  goes on.
 - Input problems are reported as reasons, never raised: a chunk with the wrong channels or sample
   rate, or non-finite samples, is dropped; a jump in ``first_sample`` or in the header sequence
   number resets filter, window and running vote (never decode across a gap); a new stimulus set
@@ -16,6 +18,12 @@ window, decode every ``hop_s``, normalise against rest, and let :class:`Decision
   is read from the phase its stimulus has at the window's first sample (``ui/stimuli`` stamp and
   ``phase_rad``, via :class:`services.eeg.stimuli.StimulusTiming`). Rest normalisation and the
   rule are as for FBCCA, with :data:`services.ssvep.decision.ETRCA_DECISION` as its rule.
+- ``etrca+fbcca``: the same model scores the newest 2.0, 1.75, 1.5, 1.25 and 1.0 s of each 2 s
+  window (``hybrid_tails_s``), filter-bank CCA the whole window; the six rest z-scores per class
+  are summed (:class:`services.ssvep.normalization.CombinedRest`) and the sum z-scored again.
+  The short tails weigh the newest EEG (a fresh gaze), the long ones average more of it, and
+  FBCCA's phase-free evidence is partly independent of the template match. Rule
+  :data:`services.ssvep.decision.HYBRID_DECISION`; rest refitted every 5 s by default.
 """
 
 from __future__ import annotations
@@ -30,12 +38,16 @@ from services.ssvep.cca import CCA
 from services.ssvep.decision import DecisionConfig, DecisionRule
 from services.ssvep.fbcca import FilterBankCCA
 from services.ssvep.filterbank import FilterBankDesign, StreamingFilterBank
-from services.ssvep.normalization import RestNormalizer
+from services.ssvep.normalization import CombinedRest
 from services.ssvep.trca import TRCA
 from services.ssvep.trca_model import load_model
 from services.ssvep.window import SlidingWindow
 
-ONLINE_DECODERS = ("fbcca", "cca", "etrca")
+ONLINE_DECODERS = ("fbcca", "cca", "etrca", "etrca+fbcca")
+CALIBRATED_DECODERS = ("etrca", "etrca+fbcca")
+"""Decoders that need a model file from ``surrogate ssvep calibrate``."""
+DEFAULT_REST_REFIT_S: dict[str, float] = {"fbcca": 0.0, "cca": 0.0, "etrca": 0.0, "etrca+fbcca": 5.0}
+"""Each decoder's default ``rest_refit_s`` (the combined decoder was tuned with refitting; the others without)."""
 
 
 @dataclass(frozen=True)
@@ -53,9 +65,17 @@ class OnlineDecoderConfig:
     frequencies_hz: tuple[float, ...] = (6.0, 8.0, 9.0, 10.0)
     """Frequencies the decoder is calibrated for; a stimulus at another frequency cannot be selected."""
     rest_calibration_s: float = 30.0
+    rest_refit_s: float = 0.0
+    """Refit the rest statistics every this many seconds of windows on the last ``rest_history_s``
+    (all windows, see :class:`services.ssvep.normalization.StreamingRest`); 0: keep the first fit."""
+    rest_history_s: float = 240.0
     settle_s: float = 0.25
     """Filtered samples discarded after a filter reset (the filters' transient)."""
     decision: DecisionConfig = field(default_factory=DecisionConfig)
+    hybrid_tails_s: tuple[float, ...] = (2.0, 1.75, 1.5, 1.25, 1.0)
+    """``etrca+fbcca``: ensemble TRCA scores the newest this many seconds of each window (each a
+    part of the combined z-score, with filter-bank CCA on the whole window); lengths above the
+    window are left out. Shorter tails weigh the newest EEG, where a fresh gaze's SSVEP is."""
     model_path: str = ""
     """``etrca`` only: the model file of ``surrogate ssvep calibrate``; its window length replaces ``window_s``."""
 
@@ -64,6 +84,11 @@ class OnlineDecoderConfig:
             raise ValueError(f"unknown online decoder {self.decoder!r}; choose one of {list(ONLINE_DECODERS)}")
         if self.hop_s <= 0 or self.window_s <= 0:
             raise ValueError(f"window_s and hop_s must be positive, got {self.window_s}, {self.hop_s}")
+        if self.rest_refit_s < 0 or (self.rest_refit_s and self.rest_history_s < self.rest_calibration_s):
+            raise ValueError(
+                f"rest_refit_s must be >= 0 and rest_history_s >= rest_calibration_s, got {self.rest_refit_s}, "
+                f"{self.rest_history_s}"
+            )
 
 
 @dataclass(frozen=True)
@@ -110,11 +135,11 @@ class OnlineDecoder:
         Raises :class:`services.ssvep.trca_model.ModelFileError` for a missing or mismatched model file."""
         cfg = cfg or OnlineDecoderConfig()
         self.trca: TRCA | None = None
-        if cfg.decoder == "etrca":
+        if cfg.decoder in CALIBRATED_DECODERS:
             if model is None:
                 if not cfg.model_path:
                     raise ValueError(
-                        "decoder 'etrca' needs a model: pass --model PATH (from `surrogate ssvep calibrate`)"
+                        f"decoder {cfg.decoder!r} needs a model: pass --model PATH (from `surrogate ssvep calibrate`)"
                     )
                 model, _ = load_model(cfg.model_path, cfg.frequencies_hz, cfg.sample_rate_hz, cfg.channel_names)
             elif tuple(model.frequencies_hz) != tuple(cfg.frequencies_hz) or model.sample_rate_hz != cfg.sample_rate_hz:
@@ -134,14 +159,22 @@ class OnlineDecoder:
         self.decoder: CCA | FilterBankCCA | None
         if c.decoder == "etrca":
             self.decoder = None
-        elif c.decoder == "fbcca":
+        elif c.decoder in ("fbcca", "etrca+fbcca"):
             self.decoder = FilterBankCCA(c.frequencies_hz, c.sample_rate_hz, c.n_harmonics, squared=c.squared).fit()
         else:
             self.decoder = CCA(c.frequencies_hz, c.sample_rate_hz, c.n_harmonics).fit()
         self.rule = DecisionRule(c.decision)
-        self.normalizer: RestNormalizer | None = None
-        self._rest_scores: list[np.ndarray] = []
-        self._rest_windows_needed = max(20, int(c.rest_calibration_s / c.hop_s))
+        n_rest = max(20, int(c.rest_calibration_s / c.hop_s))
+        refit = round(c.rest_refit_s / c.hop_s)
+        self._tails = [round(c.window_s * c.sample_rate_hz)]
+        if c.decoder == "etrca+fbcca":
+            self._tails = sorted(
+                {round(t * c.sample_rate_hz) for t in c.hybrid_tails_s if 0 < t <= c.window_s + 1e-9}, reverse=True
+            )
+            if not self._tails:
+                raise ValueError(f"no hybrid_tails_s {c.hybrid_tails_s} fits the {c.window_s} s window")
+        n_parts = (len(self._tails) if self.trca is not None else 0) + (self.decoder is not None)
+        self.rest = CombinedRest(n_parts, n_rest, refit, max(n_rest, round(c.rest_history_s / c.hop_s)))
         self._next_first_sample: int | None = None
         self._next_seq: int | None = None
         self._to_settle = self._settle
@@ -253,19 +286,18 @@ class OnlineDecoder:
 
     def _decode(self, end_time_s: float) -> WindowResult | None:
         window = self._window.window()[None]
+        parts = []
         if self.trca is not None:
-            scores = self.trca.decision_function(window, self._start_phases(end_time_s, window.shape[-1])[None])[0]
-        else:
-            assert self.decoder is not None
-            scores = self.decoder.decision_function(window)[0]
-        if self.normalizer is None:
-            self._rest_scores.append(scores)
-            if len(self._rest_scores) >= self._rest_windows_needed:
-                self.normalizer = RestNormalizer().fit(np.array(self._rest_scores))
+            phases = self._start_phases(end_time_s, window.shape[-1])[None]
+            parts.extend(self.trca.tail_decision_function(window, phases, self._tails)[0])
+        if self.decoder is not None:
+            parts.append(self.decoder.decision_function(window)[0])
+        scores = parts[0]  # eTRCA correlations for the calibrated decoders, else (FB)CCA's
+        z = self.rest.push(parts)
         if self.set_id is None:
             return None
         cols = self._columns
-        normalized = None if self.normalizer is None else self.normalizer.transform(scores)[cols]
+        normalized = None if z is None else z[cols]
         selected = None
         if normalized is not None and cols:
             selected = self.rule.update(normalized, end_time_s)
@@ -289,4 +321,4 @@ class OnlineDecoder:
 
     @property
     def calibrated(self) -> bool:
-        return self.normalizer is not None
+        return self.rest.calibrated
