@@ -33,9 +33,10 @@ from services.eeg.stimuli import timings_from_set
 from services.eeg.subject import SubjectModel
 from services.eeg.synthesizer import EegSynthesizer
 from services.experiments.bci_online_metrics import AttentionEvent, IntentEvent, figures_of, score_session
+from services.experiments.seeds import parse_seeds
 from services.ssvep.calibration import CalibrationConfig, calibrate
-from services.ssvep.decision import ETRCA_DECISION, DecisionConfig
-from services.ssvep.online import Chunk, OnlineDecoder, OnlineDecoderConfig
+from services.ssvep.decision import DEFAULT_RULES, DecisionConfig
+from services.ssvep.online import CALIBRATED_DECODERS, DEFAULT_REST_REFIT_S, Chunk, OnlineDecoder, OnlineDecoderConfig
 from services.ui.offer import StimulusOffer
 from services.ui.stimulus_file import load_menu
 from services.user.behaviour import BehaviourParams, SimulatedUser
@@ -70,7 +71,7 @@ def run_subject(seed: int, cfg: ClosedLoopConfig) -> dict[str, Any]:
     synth = EegSynthesizer(subject, session_seed=seed)
     synth.show_stimuli(timings_from_set(offer), 0.0)
     model = None
-    if cfg.decoder.decoder == "etrca":
+    if cfg.decoder.decoder in CALIBRATED_DECODERS:
         model = calibrate(seed, replace(cfg.calibration, preset=cfg.preset))
     decoder = OnlineDecoder(cfg.decoder, model=model)
     decoder.set_stimuli(offer.set_id, timings_from_set(offer))
@@ -139,15 +140,6 @@ def pooled(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def parse_seeds(text: str) -> list[int]:
-    """``"0-3,10"`` -> ``[0, 1, 2, 3, 10]``."""
-    seeds: list[int] = []
-    for part in text.split(","):
-        lo, _, hi = part.partition("-")
-        seeds += list(range(int(lo), int(hi or lo) + 1))
-    return seeds
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m services.experiments.bci_closed_loop",
@@ -155,18 +147,28 @@ def main(argv: list[str] | None = None) -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     base = ClosedLoopConfig()
-    d = base.decoder.decision
     parser.add_argument("--seeds", default="1000-1011", help="subject seeds, e.g. 0-23 or 1000-1011,2000")
     parser.add_argument("--preset", default=base.preset)
     parser.add_argument("--scenario", default=base.scenario)
     parser.add_argument(
-        "--decoder", default=base.decoder.decoder, help="fbcca, cca, or etrca (calibrated per subject first)"
+        "--decoder",
+        default=base.decoder.decoder,
+        choices=sorted(DEFAULT_RULES),
+        help="fbcca, cca, etrca or etrca+fbcca (the last two calibrated per subject first)",
     )
     parser.add_argument(
         "--window-s",
         type=float,
         default=None,
-        help=f"decoded window [s]; default {base.decoder.window_s} (fbcca/cca), {base.calibration.window_s} (etrca)",
+        help=f"decoded window [s]; default {base.decoder.window_s} (fbcca/cca, etrca+fbcca), "
+        f"{base.calibration.window_s} (etrca)",
+    )
+    parser.add_argument(
+        "--rest-refit-s",
+        type=float,
+        default=None,
+        help="refit the rest statistics every this many seconds (0: never); default per decoder "
+        + ", ".join(f"{k} {v:g}" for k, v in DEFAULT_REST_REFIT_S.items()),
     )
     parser.add_argument(
         "--calibration-trials",
@@ -174,25 +176,27 @@ def main(argv: list[str] | None = None) -> int:
         default=base.calibration.trials_per_class,
         help="etrca: cued calibration trials per class",
     )
+    parser.add_argument(
+        "--no-fold", action="store_true", help="eTRCA templates as the plain mean of the calibration epochs"
+    )
     parser.add_argument("--hop-s", type=float, default=base.decoder.hop_s)
-    e = ETRCA_DECISION
-    parser.add_argument(
-        "--threshold-z", type=float, default=None, help=f"default {d.threshold_z} (etrca {e.threshold_z})"
-    )
-    parser.add_argument("--margin-z", type=float, default=None, help=f"default {d.margin_z} (etrca {e.margin_z})")
-    parser.add_argument(
-        "--agreeing-windows", type=int, default=None, help=f"default {d.agreeing_windows} (etrca {e.agreeing_windows})"
-    )
-    parser.add_argument(
-        "--dead-time-s", type=float, default=None, help=f"default {d.dead_time_s} (etrca {e.dead_time_s})"
-    )
+    for flag, attr, kind in (
+        ("--threshold-z", "threshold_z", float),
+        ("--margin-z", "margin_z", float),
+        ("--agreeing-windows", "agreeing_windows", int),
+        ("--dead-time-s", "dead_time_s", float),
+    ):
+        defaults = ", ".join(f"{name} {getattr(rule, attr)}" for name, rule in DEFAULT_RULES.items())
+        parser.add_argument(flag, type=kind, default=None, help=f"default per decoder: {defaults}")
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--json", default="", help="write per-subject and pooled figures here")
     args = parser.parse_args(argv)
-    etrca = args.decoder == "etrca"
+    etrca = args.decoder in CALIBRATED_DECODERS
     if args.window_s is None:
-        args.window_s = base.calibration.window_s if etrca else base.decoder.window_s
-    rule = e if etrca else d
+        args.window_s = base.calibration.window_s if args.decoder == "etrca" else base.decoder.window_s
+    if args.rest_refit_s is None:
+        args.rest_refit_s = DEFAULT_REST_REFIT_S[args.decoder]
+    rule = DEFAULT_RULES[args.decoder]
     decision = DecisionConfig(
         rule.threshold_z if args.threshold_z is None else args.threshold_z,
         rule.margin_z if args.margin_z is None else args.margin_z,
@@ -203,9 +207,19 @@ def main(argv: list[str] | None = None) -> int:
         base,
         preset=args.preset,
         scenario=args.scenario,
-        calibration=replace(base.calibration, window_s=args.window_s, trials_per_class=args.calibration_trials),
+        calibration=replace(
+            base.calibration,
+            window_s=args.window_s,
+            trials_per_class=args.calibration_trials,
+            fold_periods=not args.no_fold,
+        ),
         decoder=replace(
-            base.decoder, decoder=args.decoder, window_s=args.window_s, hop_s=args.hop_s, decision=decision
+            base.decoder,
+            decoder=args.decoder,
+            window_s=args.window_s,
+            hop_s=args.hop_s,
+            decision=decision,
+            rest_refit_s=args.rest_refit_s,
         ),
     )
     seeds = parse_seeds(args.seeds)
@@ -233,8 +247,10 @@ def main(argv: list[str] | None = None) -> int:
             "scenario": args.scenario,
             "decoder": args.decoder,
             "calibration_trials_per_class": args.calibration_trials if etrca else 0,
+            "folded_templates": etrca and not args.no_fold,
             "window_s": args.window_s,
             "hop_s": args.hop_s,
+            "rest_refit_s": args.rest_refit_s,
             "decision": asdict(decision),
         }
         Path(args.json).write_text(json.dumps({"config": config, "pooled": total, "subjects": rows}, indent=1))

@@ -18,6 +18,7 @@ import logging
 import os
 import signal
 import socket
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -36,6 +37,8 @@ from schemas.robot import Clock
 from services.bus_api import Bus
 from services.config import BusConfig
 from services.experiments.bci_online_metrics import AttentionEvent, IntentEvent, figures_of, score_session
+from services.experiments.seeds import parse_seeds
+from services.ssvep.online import CALIBRATED_DECODERS
 from services.subscription import Received
 from services.user.script import expected_duration_s, load_script
 
@@ -57,6 +60,11 @@ class OnlineConfig(BaseModel):
         description="seed of the simulated user and the EEG subject (typical preset); "
         "seeds >= 1000 are subjects no decoder default was tuned on (development subjects are < 100)",
     )
+    seeds: str = Field(
+        default="",
+        pattern=r"^[0-9,\- ]*$",
+        description="several subject seeds (e.g. '1000-1002'): one session each, figures pooled; overrides seed",
+    )
     rtf: float = Field(default=1.0, gt=0, description="sim seconds per wall second of the clock source")
     connect: str = Field(default="", description="router endpoint of a running stack: start nothing, only measure")
     duration_s: float = Field(
@@ -70,9 +78,9 @@ class OnlineConfig(BaseModel):
     ssvep_args: tuple[str, ...] = ()
     decoder: str = Field(
         default="fbcca",
-        pattern="^(fbcca|cca|etrca)$",
-        description="ssvep decoder; etrca first runs `surrogate ssvep calibrate` for the same subject seed "
-        "(its own session seed) and passes --decoder etrca --model to the ssvep service",
+        pattern=r"^(fbcca|cca|etrca|etrca\+fbcca)$",
+        description="ssvep decoder; etrca and etrca+fbcca first run `surrogate ssvep calibrate` for the same "
+        "subject seed (its own session seed) and pass --decoder ... --model to the ssvep service",
     )
     user_args: tuple[str, ...] = ()
     ui_args: tuple[str, ...] = ("--view-rate-hz", "5")
@@ -234,8 +242,49 @@ def cli(*args: str) -> list[str]:
 
 # -- the session ----------------------------------------------------------------------------------
 def run_online(args: object) -> dict[str, Any]:
-    """Run (or attach to) one scripted online session and return its figures (see module doc)."""
+    """Run (or attach to) the scripted online session(s) and return the figures (see module doc).
+
+    With ``seeds`` (e.g. ``"1000-1002"``) one session per subject seed, one after the other; the
+    figures are then pooled over every session's commands and rest (not a mean of per-session
+    rates), and each session's own figures are under ``"sessions"``."""
     cfg = config_from(args)
+    if not cfg.seeds:
+        return _run_session(cfg)
+    if cfg.connect:
+        raise ValueError("seeds runs its own stacks: it cannot be combined with connect")
+    base_dir = Path(cfg.log_dir) if cfg.log_dir else Path(tempfile.mkdtemp(prefix="bci_online_"))
+    sessions = []
+    for seed in parse_seeds(cfg.seeds):
+        log.info("online session of subject seed %d (%s)", seed, cfg.decoder)
+        sessions.append(
+            _run_session(cfg.model_copy(update={"seed": seed, "seeds": "", "log_dir": str(base_dir / f"seed{seed}")}))
+        )
+    return pooled_sessions(sessions)
+
+
+def pooled_sessions(sessions: list[dict[str, Any]]) -> dict[str, Any]:
+    """Figures of several sessions pooled over their commands and rest, with each session's own."""
+    n = sum(s["n_commands"] for s in sessions)
+    during = sum(s["n_intents_during_commands"] for s in sessions)
+    rest_min = sum(s["rest_minutes"] for s in sessions)
+    delays = sorted(c["delay_s"] for s in sessions for c in s["commands"] if c["delay_s"] is not None)
+    counts = ("n_commands", "n_recognised", "n_recognised_within", "n_wrong", "n_intents_during_commands")
+    figures: dict[str, Any] = {k: sum(s[k] for s in sessions) for k in (*counts, "n_false_activations", "n_repeats")}
+    figures.update(
+        recognised_within_2_5s=figures["n_recognised_within"] / n if n else 0.0,
+        false_activations_per_min=figures["n_false_activations"] / rest_min if rest_min else 0.0,
+        wrong_command_rate=figures["n_wrong"] / during if during else 0.0,
+        recognised_fraction=figures["n_recognised"] / n if n else 0.0,
+        median_delay_s=statistics.median(delays) if delays else None,
+        rest_minutes=rest_min,
+        seeds=[s["seed"] for s in sessions],
+        decoder=sessions[0]["decoder"] if sessions else "",
+        sessions=sessions,
+    )
+    return figures
+
+
+def _run_session(cfg: OnlineConfig) -> dict[str, Any]:
     steps = load_script(cfg.scenario)  # fails here, with the file's problem, before anything starts
     from services.bus import open_bus
 
@@ -262,10 +311,12 @@ def run_online(args: object) -> dict[str, Any]:
                 decoder_args = (
                     [] if cfg.decoder == "fbcca" else ["--decoder", cfg.decoder]
                 )  # fbcca: the service default
-                if cfg.decoder == "etrca":
+                if cfg.decoder in CALIBRATED_DECODERS:
                     model = log_dir / f"etrca_subject{seed}.npz"
+                    window = ["--window-s", "2.0"] if cfg.decoder == "etrca+fbcca" else []
+                    calibrate = cli("ssvep", "calibrate", "--subject-seed", seed, *window, "--out", str(model))
                     subprocess.run(
-                        [sys.executable, *cli("ssvep", "calibrate", "--subject-seed", seed, "--out", str(model))],
+                        [sys.executable, *calibrate],
                         check=True,
                         env=env,
                     )
@@ -401,6 +452,9 @@ def main(argv: list[str] | None = None) -> int:
     defaults = OnlineConfig()
     parser.add_argument("--scenario", default=defaults.scenario)
     parser.add_argument("--seed", type=int, default=defaults.seed)
+    parser.add_argument(
+        "--seeds", default="", help="several subjects, one session each, pooled (e.g. 1000-1002 or 1000,1005)"
+    )
     parser.add_argument("--rtf", type=float, default=defaults.rtf)
     parser.add_argument("--connect", default="", help="measure a running stack at this router endpoint")
     parser.add_argument("--duration-s", type=float, default=0.0)
@@ -408,7 +462,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--decoder",
         default=defaults.decoder,
-        help="fbcca (training-free default), cca, or etrca (runs the calibration block first)",
+        help="fbcca (training-free default), cca, etrca or etrca+fbcca (the last two run the calibration block first)",
     )
     parser.add_argument("--ssvep-args", default="", help="extra flags for surrogate ssvep, one string")
     parser.add_argument("--user-args", default="", help="extra flags for surrogate user, one string")

@@ -4,7 +4,10 @@ Sub-commands:
 
 - ``bci``: offline SSVEP evaluation (:mod:`services.experiments.bci_offline`) and, when
   :mod:`services.experiments.bci_online` exists, the online run in the stack
-  (``run_online(args) -> dict``). Writes ``bci.json``, ``bci_accuracy.png`` and ``bci_itr.png``.
+  (``run_online(args) -> dict``): by default ``--decoder etrca+fbcca`` on subject seeds
+  1000-1002 at rtf 2, pooled; flags for it go through as ``--online-<flag> VALUE`` (e.g.
+  ``--online-decoder fbcca --online-seeds 1000``). Writes ``bci.json``, ``bci_accuracy.png`` and
+  ``bci_itr.png``.
 """
 
 from __future__ import annotations
@@ -57,7 +60,17 @@ def plot_offline(offline: dict, out_dir: Path) -> list[Path]:  # type: ignore[ty
     return paths
 
 
+ONLINE_DEFAULTS = {"online_decoder": "etrca+fbcca", "online_seeds": "1000-1002", "online_rtf": "2"}
+"""What ``surrogate experiment bci`` measures online unless told otherwise (``--online-decoder fbcca``,
+``--online-seeds 1000``, ``--online-rtf 1``, ...): the best online decoder, calibrated per subject,
+on three subjects no default was tuned on, at twice real time (everything runs on sim time)."""
+
+
 def run_online_part(args: argparse.Namespace) -> dict:  # type: ignore[type-arg]
+    for name, value in ONLINE_DEFAULTS.items():
+        chosen = name == "online_seeds" and getattr(args, "online_seed", None) is not None  # one subject asked for
+        if getattr(args, name, None) is None and not chosen:
+            setattr(args, name, value)
     try:
         module = importlib.import_module("services.experiments.bci_online")
     except ModuleNotFoundError as exc:
