@@ -2,7 +2,8 @@
 
 Decode cost is the decoder's ``decision_function`` on one already filtered window (the online
 service filters the stream causally once per chunk; that cost is reported separately as
-``filter_bank`` per second of signal). Run::
+``filter_bank`` per second of signal). ``etrca+fbcca`` is the whole per-window work of the
+combined online decoder: ensemble TRCA on its five nested tails plus filter-bank CCA. Run::
 
     python benchmarks/ssvep_decode.py [--window 2.0] [--repeats 200] [--json PATH]
 
@@ -31,6 +32,7 @@ from services.eeg.synthesizer import EegSynthesizer
 from services.ssvep.cca import CCA
 from services.ssvep.fbcca import FilterBankCCA
 from services.ssvep.filterbank import FilterBankDesign, StreamingFilterBank
+from services.ssvep.online import OnlineDecoderConfig
 from services.ssvep.trca import TRCA
 
 DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "ssvep_decode.json"
@@ -81,6 +83,14 @@ def main(argv: list[str] | None = None) -> int:
         "trca": TRCA(FREQUENCIES_HZ, args.window, FS, ensemble=False).fit(calibration, labels),
         "etrca": TRCA(FREQUENCIES_HZ, args.window, FS, ensemble=True).fit(calibration, labels),
     }
+    hybrid_trca = TRCA(FREQUENCIES_HZ, args.window, FS, ensemble=True, fold_periods=True).fit(calibration, labels)
+    hybrid_fbcca = decoders["fbcca"]
+    tails = sorted({round(t * FS) for t in OnlineDecoderConfig().hybrid_tails_s if t <= args.window}, reverse=True)
+
+    def hybrid() -> None:  # what `--decoder etrca+fbcca` computes per window
+        hybrid_trca.tail_decision_function(window, phases, tails)
+        hybrid_fbcca.decision_function(window)
+
     results: dict[str, dict[str, float]] = {}
     for name, decoder in decoders.items():
         if isinstance(decoder, TRCA):
@@ -89,11 +99,13 @@ def main(argv: list[str] | None = None) -> int:
             fn = lambda d=decoder: d.decision_function(window)  # noqa: E731
         med, p90 = median_ms(fn, args.repeats)
         results[name] = {"ms_per_decode": med, "p90_ms": p90, "window_s": args.window}
+    med, p90 = median_ms(hybrid, args.repeats)
+    results["etrca+fbcca"] = {"ms_per_decode": med, "p90_ms": p90, "window_s": args.window, "etrca_tails": len(tails)}
     results["synthesis"] = {"ms_per_s_of_signal": synth_ms, "p90_ms": synth_p90, "realtime_factor": 1000.0 / synth_ms}
     results["filter_bank"] = {"ms_per_s_of_signal": filter_ms, "p90_ms": filter_p90}
 
     print(f"SSVEP decode cost, {args.window:.1f} s window, 8 channels, 4 classes, one thread (median / p90 ms)")
-    for name in decoders:
+    for name in [*decoders, "etrca+fbcca"]:
         r = results[name]
         print(
             f"  {name:<8}{r['ms_per_decode']:8.3f}{r['p90_ms']:8.3f}   target <= 2 ms: {'ok' if r['ms_per_decode'] <= 2.0 else 'MISSED'}"
