@@ -77,9 +77,10 @@ def _idle_intents(seed: int, minutes: float) -> tuple[list[float], OnlineDecoder
 @pytest.mark.slow
 def test_idle_streams_stay_within_the_false_activation_limit() -> None:
     """Unlike FBCCA at its default rule (no intent in a seeded 5 minutes, tests/test_ssvep_online.py),
-    the hybrid trades some rest safety for speed: about 0.2 false activations per minute of rest in
-    the closed loop, so a 5-minute idle stream sees one now and then. Over three idle users
-    (15 minutes) the count must stay within the issue's 0.3 per minute."""
+    the hybrid trades some rest safety for speed: 0.1-0.2 false activations per minute of rest
+    (closed loop 0.13/min on unseen subjects, 0.16/min over 25 idle minutes, docs/bci.md), so a
+    5-minute idle stream sees one now and then. Over three idle users (15 minutes) the count must
+    stay within the issue's 0.3 per minute."""
     intents = []
     for seed in (77, 78, 79):
         selections, decoder = _idle_intents(seed, 5.0)
