@@ -17,6 +17,8 @@ import logging
 import os
 import signal
 import threading
+import types
+import typing
 from collections.abc import Callable
 from typing import TypeVar
 
@@ -89,11 +91,19 @@ def config_overrides(args: argparse.Namespace, model: type[BaseModel]) -> dict[s
     return {name: values[name] for name in model.model_fields if values.get(name) is not None}
 
 
+def _scalar(annotation: object) -> object:
+    """``float | None`` -> ``float`` (an optional field whose ``None`` means "the default"); others unchanged."""
+    if typing.get_origin(annotation) not in (typing.Union, types.UnionType):
+        return annotation
+    args = [a for a in typing.get_args(annotation) if a is not type(None)]
+    return args[0] if len(args) == 1 else annotation
+
+
 def add_config_arguments(parser: argparse.ArgumentParser, model: type[BaseModel]) -> None:
     """One ``--field-name`` flag per scalar field of a service's config model (defaults shown)."""
     group = parser.add_argument_group("service")
     for name, field in model.model_fields.items():
-        annotation = field.annotation
+        annotation = _scalar(field.annotation)
         flag = "--" + name.replace("_", "-")
         default = field.get_default(call_default_factory=True)
         help_text = (field.description or "") + f" (default: {default})"
