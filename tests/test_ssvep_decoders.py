@@ -208,3 +208,18 @@ def test_folded_templates_equal_plain_ones_on_a_periodic_response_and_are_less_n
     error_plain = np.sqrt(np.mean((plain.templates_ - truth) ** 2))
     error_folded = np.sqrt(np.mean((folded.templates_ - truth) ** 2))
     assert error_folded < 0.5 * error_plain
+
+
+def test_a_refit_or_a_switch_to_single_trca_does_not_reuse_stale_projected_templates() -> None:
+    xa, ya, pa, _ = phase_locked_session(34, 3)
+    xb, yb, pb, _ = phase_locked_session(35, 3)
+    trca = TRCA(FREQS, 1.0, FS).fit(xa, ya, pa)
+    window, start = xb[:2, :, :, : trca.window_samples], pb[:2]
+    before = trca.decision_function(window, start)  # fills the cache
+    trca.fit(xb[2:], yb[2:], pb[2:])
+    fresh = TRCA(FREQS, 1.0, FS).fit(xb[2:], yb[2:], pb[2:])
+    after = trca.decision_function(window, start)
+    np.testing.assert_allclose(after, fresh.decision_function(window, start))
+    assert not np.allclose(after, before)
+    trca.ensemble = fresh.ensemble = False
+    np.testing.assert_allclose(trca.decision_function(window, start), fresh.decision_function(window, start))

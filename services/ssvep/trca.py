@@ -227,23 +227,41 @@ class TRCA:
             return v.sum(axis=-1, keepdims=True) if whole else np.cumsum(v[..., ::-1], axis=-1)[..., last]
 
         scores = np.zeros((n_trials, len(tails), n_classes))
+        projected = self._projected_templates()
         for i in range(n_trials):
             for m in range(self.n_bands):
-                templates = np.stack(
-                    [fractional_slice(self.templates_[m, k], offsets[i, k], n) for k in range(n_classes)]
-                )  # (n_classes, n_channels, n)
+                # slicing is linear, so slice the projected templates (rows, not channels)
+                b = np.stack([fractional_slice(projected[m, k], offsets[i, k], n) for k in range(n_classes)])
                 if self.ensemble:  # every class's filter on every class: rows = filters
                     a = (self.filters_[m] @ X[i, m])[None]  # (1, n_filters, n)
-                    b = np.einsum("fc,kcs->kfs", self.filters_[m], templates)  # (n_classes, n_filters, n)
                 else:  # class k's own filter only: one row per class
                     a = np.einsum("kc,cs->ks", self.filters_[m], X[i, m])[:, None]
-                    b = np.einsum("kc,kcs->ks", self.filters_[m], templates)[:, None]
                 sa, sb = tail_sums(a), tail_sums(b)
                 cov = np.sum(tail_sums(a * b) - sa * sb / t, axis=1)  # (n_classes, n_tails)
                 var_a = np.sum(tail_sums(a * a) - sa * sa / t, axis=1)
                 var_b = np.sum(tail_sums(b * b) - sb * sb / t, axis=1)
                 scores[i] += self.weights_[m] * (cov / (np.sqrt(var_a * var_b) + 1e-12)).T
         return scores
+
+    def _projected_templates(self) -> np.ndarray:
+        """Templates through the spatial filters, (n_bands, n_classes, n_rows, n_template): every
+        class's filter (ensemble) or the class's own (one row); cached until ``templates_`` or
+        ``filters_`` is replaced (a refit). Arrays changed in place are not noticed."""
+        cached = getattr(self, "_projection_cache", None)  # (templates, filters, ensemble, projected)
+        if (
+            cached is not None
+            and cached[0] is self.templates_
+            and cached[1] is self.filters_
+            and cached[2] == self.ensemble
+        ):
+            return cached[3]  # type: ignore[no-any-return]
+        if self.ensemble:
+            projected = np.einsum("mfc,mkcs->mkfs", self.filters_, self.templates_)
+        else:
+            projected = np.einsum("mkc,mkcs->mks", self.filters_, self.templates_)[:, :, None]
+        # holding the arrays themselves (not their ids) so a refit's new arrays are never mistaken for them
+        self._projection_cache = (self.templates_, self.filters_, self.ensemble, projected)
+        return projected
 
     def predict(self, X: np.ndarray, start_phase_rad: np.ndarray | None = None) -> np.ndarray:
         return np.argmax(self.decision_function(X, start_phase_rad), axis=1)
