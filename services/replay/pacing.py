@@ -7,6 +7,10 @@ import time
 from collections.abc import Callable
 
 
+SPIN_S = 0.002
+"""The last stretch before a deadline that :meth:`Pacer.wait` spins rather than sleeps [s]."""
+
+
 class Pacer:
     """Maps recorded log times to monotonic deadlines: the first message is due at
     :meth:`restart`, each later one ``(log_time - first_log_time) / rate`` seconds after.
@@ -37,11 +41,16 @@ class Pacer:
         return self._origin_s + (log_time_ns - self._origin_log_ns) * 1e-9 / self.rate
 
     def wait(self, log_time_ns: int, stop: threading.Event) -> bool:
-        """Sleep until the message is due; ``False`` if ``stop`` was set meanwhile."""
+        """Sleep until the message is due; ``False`` if ``stop`` was set meanwhile.
+
+        Sleeps until :data:`SPIN_S` before the deadline and spins the rest: a sleeping thread can
+        wake several milliseconds late on a loaded machine, a spinning one is already running."""
         deadline = self.deadline_s(log_time_ns)
         delay = deadline - self._monotonic()
-        if delay > 0 and stop.wait(delay):
+        if delay > SPIN_S and stop.wait(delay - SPIN_S):
             return False
+        while self._monotonic() < deadline and not stop.is_set():
+            pass
         if self.rate > 0:  # late: the reader fell behind, or the sleep overshot
             self.max_lateness_s = max(self.max_lateness_s, self._monotonic() - deadline)
         return not stop.is_set()
