@@ -6,7 +6,6 @@ import threading
 import time
 from collections.abc import Callable
 
-
 SPIN_S = 0.002
 """The last stretch before a deadline that :meth:`Pacer.wait` spins rather than sleeps [s]."""
 
