@@ -7,32 +7,16 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from ssvep_sessions import short_scenario
 
 from services.experiments.bci_closed_loop import ClosedLoopConfig, pooled, run_subject
 from services.experiments.bci_online import pooled_sessions
 from services.experiments.seeds import parse_seeds
 
-SCENARIO = """
-refresh_hz: 60
-stimuli:
-  - {id: forward, frequency_hz: 6.0, phase_rad: 0.0, kind: direction, target: forward, label: forward}
-  - {id: left, frequency_hz: 8.0, phase_rad: 1.5708, kind: direction, target: left, label: left}
-  - {id: right, frequency_hz: 9.0, phase_rad: 3.1416, kind: direction, target: right, label: right}
-  - {id: stop, frequency_hz: 10.0, phase_rad: 4.7124, kind: stop, target: stop, label: stop}
-script:
-  - rest: 35
-  - go: forward
-  - go: left
-  - go: right
-  - select: stop
-  - rest: 10
-"""
-
 
 def test_a_good_user_commands_every_stimulus_in_the_closed_loop(tmp_path: Path) -> None:
-    scenario = tmp_path / "short.yaml"
-    scenario.write_text(SCENARIO)
-    cfg = replace(ClosedLoopConfig(), scenario=str(scenario), preset="good")
+    scenario = short_scenario(tmp_path / "short.yaml", ["go: forward", "go: left", "go: right", "select: stop"])
+    cfg = replace(ClosedLoopConfig(), scenario=scenario, preset="good")
     figures = run_subject(4, cfg)
     assert figures["n_commands"] == 4
     assert figures["n_recognised"] == 4

@@ -8,15 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pydantic import ValidationError
+from ssvep_sessions import idle_stream, short_scenario
 
-from services.eeg.stimuli import StimulusTiming
-from services.eeg.subject import SubjectModel
-from services.eeg.synthesizer import EegSynthesizer
 from services.experiments.bci_closed_loop import ClosedLoopConfig, run_subject
 from services.ssvep.calibration import CalibrationConfig, calibrate
 from services.ssvep.decision import ETRCA_DECISION
 from services.ssvep.main import SsvepConfig
-from services.ssvep.online import Chunk, OnlineDecoder, OnlineDecoderConfig
+from services.ssvep.online import OnlineDecoder, OnlineDecoderConfig
 from services.ssvep.trca_model import ModelFileError, load_model, save_model
 
 FS = 256.0
@@ -65,29 +63,12 @@ def test_a_missing_corrupt_or_mismatched_model_is_a_clear_error(model_file: Path
     assert SsvepConfig.model_validate({"decoder": "etrca", "model": str(model_file)}).decision() == ETRCA_DECISION
 
 
-SCENARIO = """
-refresh_hz: 60
-stimuli:
-  - {id: forward, frequency_hz: 6.0, phase_rad: 0.0, kind: direction, target: forward, label: forward}
-  - {id: left, frequency_hz: 8.0, phase_rad: 1.5708, kind: direction, target: left, label: left}
-  - {id: right, frequency_hz: 9.0, phase_rad: 3.1416, kind: direction, target: right, label: right}
-  - {id: stop, frequency_hz: 10.0, phase_rad: 4.7124, kind: stop, target: stop, label: stop}
-script:
-  - rest: 35
-  - go: forward
-  - go: left
-  - go: right
-  - select: stop
-  - go: left
-  - go: forward
-  - rest: 10
-"""
+COMMANDS = ["go: forward", "go: left", "go: right", "select: stop", "go: left", "go: forward"]
 
 
 def test_a_good_user_commands_within_2_5_s_with_etrca_in_the_closed_loop(tmp_path: Path) -> None:
-    scenario = tmp_path / "short.yaml"
-    scenario.write_text(SCENARIO)
-    cfg = replace(ClosedLoopConfig(), scenario=str(scenario), preset="good", decoder=ETRCA)
+    scenario = short_scenario(tmp_path / "short.yaml", COMMANDS)
+    cfg = replace(ClosedLoopConfig(), scenario=scenario, preset="good", decoder=ETRCA)
     figures = run_subject(4, cfg)
     assert figures["n_commands"] == 6
     assert figures["n_wrong"] == 0
@@ -96,22 +77,9 @@ def test_a_good_user_commands_within_2_5_s_with_etrca_in_the_closed_loop(tmp_pat
 
 def test_an_idle_stream_produces_no_etrca_intent_over_five_minutes() -> None:
     """Seeded typical user (calibrated in their own session) at rest for 5 min after the rest calibration."""
-    seed = 77
-    model = calibrate(seed)
+    model = calibrate(77)
     decoder = OnlineDecoder(ETRCA, model=model)
-    stimuli = tuple(StimulusTiming(f"s{k}", f, 0.013 * k) for k, f in enumerate((6.0, 8.0, 9.0, 10.0)))
-    subject = SubjectModel.sample(seed, "typical")
-    synth = EegSynthesizer(subject, session_seed=seed)
-    synth.show_stimuli(stimuli, 0.0)
-    decoder.set_stimuli(1, stimuli)
-    selections, decoded, seq = [], 0, 0
-    while synth.next_sample / FS < decoder.cfg.rest_calibration_s + 2.0 + 300.0:
-        first = synth.next_sample
-        result = decoder.push(Chunk(synth.read(64), subject.channel_names, FS, first, seq, first / FS))
-        seq += 1
-        assert result.problems == []
-        decoded += sum(w.normalized is not None for w in result.windows)
-        selections += [w.end_time_s for w in result.windows if w.selected is not None]
+    idle = idle_stream(decoder, 77, 5.0)
     assert decoder.calibrated and decoder.cfg.window_s == model.window_s
-    assert decoded >= 300 / decoder.cfg.hop_s - 2
-    assert selections == []
+    assert idle.decoded >= 300 / decoder.cfg.hop_s - 2
+    assert idle.selections == []

@@ -1,0 +1,56 @@
+"""Shared pieces of the SSVEP tests: a short four-arrow scenario and an idle stream fed to a decoder."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from services.eeg.stimuli import StimulusTiming
+from services.eeg.subject import SubjectModel
+from services.eeg.synthesizer import EegSynthesizer
+from services.ssvep.online import Chunk, OnlineDecoder
+
+FS = 256.0
+
+FOUR_ARROWS = """refresh_hz: 60
+stimuli:
+  - {id: forward, frequency_hz: 6.0, phase_rad: 0.0, kind: direction, target: forward, label: forward}
+  - {id: left, frequency_hz: 8.0, phase_rad: 1.5708, kind: direction, target: left, label: left}
+  - {id: right, frequency_hz: 9.0, phase_rad: 3.1416, kind: direction, target: right, label: right}
+  - {id: stop, frequency_hz: 10.0, phase_rad: 4.7124, kind: stop, target: stop, label: stop}
+"""
+
+
+def short_scenario(path: Path, commands: list[str]) -> str:
+    """A scenario file at ``path``: 35 s of rest (the rest calibration), ``commands`` (script lines
+    such as ``"go: left"``), 10 s of rest; returns its path."""
+    lines = ["script:", "  - rest: 35", *(f"  - {c}" for c in commands), "  - rest: 10"]
+    path.write_text(FOUR_ARROWS + "\n".join(lines) + "\n")
+    return str(path)
+
+
+@dataclass
+class IdleStream:
+    selections: list[float]
+    """End times [s] of the windows that issued an intent."""
+    decoded: int
+    """Windows decoded after the rest calibration."""
+
+
+def idle_stream(decoder: OnlineDecoder, seed: int, minutes: float) -> IdleStream:
+    """Feed ``decoder`` a seeded typical user resting ``minutes`` after its rest calibration, four
+    stimuli shown and none attended; every chunk must go through without a problem."""
+    stimuli = tuple(StimulusTiming(f"s{k}", f, 0.013 * k) for k, f in enumerate((6.0, 8.0, 9.0, 10.0)))
+    subject = SubjectModel.sample(seed, "typical")
+    synth = EegSynthesizer(subject, session_seed=seed)
+    synth.show_stimuli(stimuli, 0.0)
+    decoder.set_stimuli(1, stimuli)
+    out, seq = IdleStream([], 0), 0
+    while synth.next_sample / FS < decoder.cfg.rest_calibration_s + 2.0 + 60.0 * minutes:
+        first = synth.next_sample
+        result = decoder.push(Chunk(synth.read(64), subject.channel_names, FS, first, seq, first / FS))
+        seq += 1
+        assert result.problems == []
+        out.decoded += sum(w.normalized is not None for w in result.windows)
+        out.selections += [w.end_time_s for w in result.windows if w.selected is not None]
+    return out
