@@ -56,7 +56,7 @@ class ClosedLoopConfig:
     late_grace_s: float = 1.0
     decoder: OnlineDecoderConfig = field(default_factory=OnlineDecoderConfig)
     calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
-    """``etrca``: the cued calibration block run first for the same subject (its own session seed)."""
+    """``etrca``, ``etrca+fbcca``: the cued calibration block run first for the same subject (its own session seed)."""
 
 
 def run_subject(seed: int, cfg: ClosedLoopConfig) -> dict[str, Any]:
@@ -174,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
         "--calibration-trials",
         type=int,
         default=base.calibration.trials_per_class,
-        help="etrca: cued calibration trials per class",
+        help="etrca, etrca+fbcca: cued calibration trials per class",
     )
     parser.add_argument(
         "--no-fold", action="store_true", help="eTRCA templates as the plain mean of the calibration epochs"
@@ -191,7 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--json", default="", help="write per-subject and pooled figures here")
     args = parser.parse_args(argv)
-    etrca = args.decoder in CALIBRATED_DECODERS
+    calibrated = args.decoder in CALIBRATED_DECODERS
     if args.window_s is None:
         args.window_s = base.calibration.window_s if args.decoder == "etrca" else base.decoder.window_s
     if args.rest_refit_s is None:
@@ -246,8 +246,8 @@ def main(argv: list[str] | None = None) -> int:
             "preset": args.preset,
             "scenario": args.scenario,
             "decoder": args.decoder,
-            "calibration_trials_per_class": args.calibration_trials if etrca else 0,
-            "folded_templates": etrca and not args.no_fold,
+            "calibration_trials_per_class": args.calibration_trials if calibrated else 0,
+            "folded_templates": calibrated and not args.no_fold,
             "window_s": args.window_s,
             "hop_s": args.hop_s,
             "rest_refit_s": args.rest_refit_s,

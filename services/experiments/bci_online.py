@@ -38,7 +38,7 @@ from services.bus_api import Bus
 from services.config import BusConfig
 from services.experiments.bci_online_metrics import AttentionEvent, IntentEvent, figures_of, score_session
 from services.experiments.seeds import parse_seeds
-from services.ssvep.online import CALIBRATED_DECODERS
+from services.ssvep.online import CALIBRATED_DECODERS, OnlineDecoderConfig
 from services.subscription import Received
 from services.user.script import expected_duration_s, load_script
 
@@ -313,7 +313,9 @@ def _run_session(cfg: OnlineConfig) -> dict[str, Any]:
                 )  # fbcca: the service default
                 if cfg.decoder in CALIBRATED_DECODERS:
                     model = log_dir / f"etrca_subject{seed}.npz"
-                    window = ["--window-s", "2.0"] if cfg.decoder == "etrca+fbcca" else []
+                    # the hybrid classifies the decoder's default window; eTRCA alone keeps the calibration's
+                    hybrid = cfg.decoder == "etrca+fbcca"
+                    window = ["--window-s", str(OnlineDecoderConfig().window_s)] if hybrid else []
                     calibrate = cli("ssvep", "calibrate", "--subject-seed", seed, *window, "--out", str(model))
                     subprocess.run(
                         [sys.executable, *calibrate],
