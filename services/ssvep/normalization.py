@@ -81,7 +81,8 @@ class StreamingRest:
         self.history = history
         self.normalizer: RestNormalizer | None = None
         self._seen: list[np.ndarray] = []
-        self._initial = np.empty((0, 0))
+        self.calibration_z: np.ndarray | None = None
+        """z-scores of the calibration windows under the first fit (n_initial, n_classes), once fitted."""
         self._since_fit = 0
         self.refits = 0
 
@@ -95,8 +96,9 @@ class StreamingRest:
         if self.normalizer is None:
             self._seen.append(scores)
             if len(self._seen) >= self.n_initial:
-                self._initial = np.array(self._seen)
-                self.normalizer = RestNormalizer().fit(self._initial)
+                initial = np.array(self._seen)
+                self.normalizer = RestNormalizer().fit(initial)
+                self.calibration_z = self.normalizer.transform(initial)
                 if not self.refit_every:
                     self._seen = []
             return None
@@ -110,12 +112,6 @@ class StreamingRest:
                 self._since_fit = 0
                 self.refits += 1
         return z
-
-    def calibration_block(self) -> np.ndarray:
-        """z-scores of the calibration windows under the first fit (n_initial, n_classes)."""
-        if self.normalizer is None:
-            raise RuntimeError("not fitted yet")
-        return RestNormalizer().fit(self._initial).transform(self._initial)
 
 
 class CombinedRest:
@@ -151,7 +147,8 @@ class CombinedRest:
             return zs[0]
         if not was_fitted:
             if self._parts[0].fitted:  # calibration just ended: fit the combined stage on the same windows
-                block = sum(p.calibration_block() for p in self._parts) / np.sqrt(len(self._parts))
+                block = sum(p.calibration_z for p in self._parts if p.calibration_z is not None)
+                block = block / np.sqrt(len(self._parts))
                 for row in block:
                     self._combined.push(row)
             return None
