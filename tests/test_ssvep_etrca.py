@@ -14,8 +14,8 @@ from services.experiments.bci_closed_loop import ClosedLoopConfig, run_subject
 from services.ssvep.calibration import CalibrationConfig, calibrate
 from services.ssvep.decision import ETRCA_DECISION
 from services.ssvep.main import SsvepConfig
+from services.ssvep.model_file import ModelFileError, load_model, save_model
 from services.ssvep.online import OnlineDecoder, OnlineDecoderConfig
-from services.ssvep.trca_model import ModelFileError, load_model, save_model
 
 FS = 256.0
 CHANNELS = OnlineDecoderConfig().channel_names

@@ -36,7 +36,15 @@ from services.experiments.bci_online_metrics import AttentionEvent, IntentEvent,
 from services.experiments.seeds import parse_seeds
 from services.ssvep.calibration import CalibrationConfig, calibrate
 from services.ssvep.decision import DEFAULT_RULES, DecisionConfig
-from services.ssvep.online import CALIBRATED_DECODERS, DEFAULT_REST_REFIT_S, Chunk, OnlineDecoder, OnlineDecoderConfig
+from services.ssvep.online import (
+    CALIBRATED_DECODERS,
+    DEFAULT_REST_REFIT_S,
+    HYBRID_DECODERS,
+    Chunk,
+    OnlineDecoder,
+    OnlineDecoderConfig,
+    calibration_method,
+)
 from services.ui.offer import StimulusOffer
 from services.ui.stimulus_file import load_menu
 from services.user.behaviour import BehaviourParams, SimulatedUser
@@ -56,7 +64,8 @@ class ClosedLoopConfig:
     late_grace_s: float = 1.0
     decoder: OnlineDecoderConfig = field(default_factory=OnlineDecoderConfig)
     calibration: CalibrationConfig = field(default_factory=CalibrationConfig)
-    """``etrca``, ``etrca+fbcca``: the cued calibration block run first for the same subject (its own session seed)."""
+    """Calibrated decoders: the cued calibration block run first for the same subject (its own session
+    seed); its ``method`` is set from the decoder."""
 
 
 def run_subject(seed: int, cfg: ClosedLoopConfig) -> dict[str, Any]:
@@ -72,7 +81,8 @@ def run_subject(seed: int, cfg: ClosedLoopConfig) -> dict[str, Any]:
     synth.show_stimuli(timings_from_set(offer), 0.0)
     model = None
     if cfg.decoder.decoder in CALIBRATED_DECODERS:
-        model = calibrate(seed, replace(cfg.calibration, preset=cfg.preset))
+        method = calibration_method(cfg.decoder.decoder)
+        model = calibrate(seed, replace(cfg.calibration, preset=cfg.preset, method=method))
     decoder = OnlineDecoder(cfg.decoder, model=model)
     decoder.set_stimuli(offer.set_id, timings_from_set(offer))
     by_id = {s.id: s for s in offer.stimuli}
@@ -154,14 +164,14 @@ def main(argv: list[str] | None = None) -> int:
         "--decoder",
         default=base.decoder.decoder,
         choices=sorted(DEFAULT_RULES),
-        help="fbcca, cca, etrca or etrca+fbcca (the last two calibrated per subject first)",
+        help="fbcca, cca, or a calibrated decoder (etrca, tdca, etrca+fbcca, tdca+fbcca: calibrated per subject first)",
     )
     parser.add_argument(
         "--window-s",
         type=float,
         default=None,
-        help=f"decoded window [s]; default {base.decoder.window_s} (fbcca/cca, etrca+fbcca), "
-        f"{base.calibration.window_s} (etrca)",
+        help=f"decoded window [s]; default {base.decoder.window_s} (fbcca, cca, {', '.join(HYBRID_DECODERS)}), "
+        f"{base.calibration.window_s} (etrca, tdca)",
     )
     parser.add_argument(
         "--rest-refit-s",
@@ -174,10 +184,10 @@ def main(argv: list[str] | None = None) -> int:
         "--calibration-trials",
         type=int,
         default=base.calibration.trials_per_class,
-        help="etrca, etrca+fbcca: cued calibration trials per class",
+        help="calibrated decoders: cued calibration trials per class",
     )
     parser.add_argument(
-        "--no-fold", action="store_true", help="eTRCA templates as the plain mean of the calibration epochs"
+        "--no-fold", action="store_true", help="templates as the plain mean of the calibration epochs (eTRCA, TDCA)"
     )
     parser.add_argument("--hop-s", type=float, default=base.decoder.hop_s)
     for flag, attr, kind in (
@@ -193,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     calibrated = args.decoder in CALIBRATED_DECODERS
     if args.window_s is None:
-        args.window_s = base.calibration.window_s if args.decoder == "etrca" else base.decoder.window_s
+        args.window_s = base.calibration.window_s if args.decoder in ("etrca", "tdca") else base.decoder.window_s
     if args.rest_refit_s is None:
         args.rest_refit_s = DEFAULT_REST_REFIT_S[args.decoder]
     rule = DEFAULT_RULES[args.decoder]

@@ -38,7 +38,7 @@ from services.bus_api import Bus
 from services.config import BusConfig
 from services.experiments.bci_online_metrics import AttentionEvent, IntentEvent, figures_of, score_session
 from services.experiments.seeds import parse_seeds
-from services.ssvep.online import CALIBRATED_DECODERS, OnlineDecoderConfig
+from services.ssvep.online import CALIBRATED_DECODERS, HYBRID_DECODERS, OnlineDecoderConfig, calibration_method
 from services.subscription import Received
 from services.user.script import expected_duration_s, load_script
 
@@ -78,8 +78,9 @@ class OnlineConfig(BaseModel):
     ssvep_args: tuple[str, ...] = ()
     decoder: str = Field(
         default="fbcca",
-        pattern=r"^(fbcca|cca|etrca|etrca\+fbcca)$",
-        description="ssvep decoder; etrca and etrca+fbcca first run `surrogate ssvep calibrate` for the same "
+        pattern=r"^(fbcca|cca|etrca|etrca\+fbcca|tdca|tdca\+fbcca)$",
+        description="ssvep decoder; the calibrated ones (etrca, tdca, etrca+fbcca, tdca+fbcca) first run "
+        "`surrogate ssvep calibrate` for the same "
         "subject seed (its own session seed) and pass --decoder ... --model to the ssvep service",
     )
     user_args: tuple[str, ...] = ()
@@ -312,11 +313,14 @@ def _run_session(cfg: OnlineConfig) -> dict[str, Any]:
                     [] if cfg.decoder == "fbcca" else ["--decoder", cfg.decoder]
                 )  # fbcca: the service default
                 if cfg.decoder in CALIBRATED_DECODERS:
-                    model = log_dir / f"etrca_subject{seed}.npz"
-                    # the hybrid classifies the decoder's default window; eTRCA alone keeps the calibration's
-                    hybrid = cfg.decoder == "etrca+fbcca"
+                    method = calibration_method(cfg.decoder)
+                    model = log_dir / f"{method}_subject{seed}.npz"
+                    # the hybrids classify the decoder's default window; eTRCA or TDCA alone keeps the calibration's
+                    hybrid = cfg.decoder in HYBRID_DECODERS
                     window = ["--window-s", str(OnlineDecoderConfig().window_s)] if hybrid else []
-                    calibrate = cli("ssvep", "calibrate", "--subject-seed", seed, *window, "--out", str(model))
+                    calibrate = cli(
+                        "ssvep", "calibrate", "--method", method, "--subject-seed", seed, *window, "--out", str(model)
+                    )
                     subprocess.run(
                         [sys.executable, *calibrate],
                         check=True,
@@ -464,7 +468,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--decoder",
         default=defaults.decoder,
-        help="fbcca (training-free default), cca, etrca or etrca+fbcca (the last two run the calibration block first)",
+        help="fbcca (training-free default), cca, or a calibrated decoder: etrca, tdca, etrca+fbcca, tdca+fbcca "
+        "(these run the calibration block first)",
     )
     parser.add_argument("--ssvep-args", default="", help="extra flags for surrogate ssvep, one string")
     parser.add_argument("--user-args", default="", help="extra flags for surrogate user, one string")

@@ -1,4 +1,5 @@
-"""The cued calibration block for ensemble TRCA, as a real BCI runs it before the online session.
+"""The cued calibration block for the template decoders (ensemble TRCA, TDCA), as a real BCI runs it
+before the online session.
 
 The user is cued to look at each stimulus in turn (``trials_per_class`` per stimulus, shuffled);
 the system knows the cue times, the cue labels and the stimulus phases, never the gaze arrival.
@@ -25,14 +26,19 @@ from services.eeg.stimuli import StimulusTiming
 from services.eeg.subject import SubjectModel
 from services.eeg.synthesizer import EegSynthesizer
 from services.ssvep.filterbank import FilterBankDesign, filter_continuous
+from services.ssvep.tdca import TDCA
+from services.ssvep.templates import PhaseLockedTemplates
 from services.ssvep.trca import TRCA
 
+CALIBRATION_METHODS = ("etrca", "tdca")
 CALIBRATION_SESSION_OFFSET = 7_000_000
 """Calibration session seed = subject seed + this, so it never equals an online session seed."""
 
 
 @dataclass(frozen=True)
 class CalibrationConfig:
+    method: str = "etrca"
+    """``etrca`` (ensemble TRCA, :mod:`services.ssvep.trca`) or ``tdca`` (:mod:`services.ssvep.tdca`)."""
     preset: str = "typical"
     trials_per_class: int = 6
     window_s: float = 1.5
@@ -48,9 +54,15 @@ class CalibrationConfig:
     frequencies_hz: tuple[float, ...] = (6.0, 8.0, 9.0, 10.0)
     sample_rate_hz: float = 256.0
 
+    def __post_init__(self) -> None:
+        if self.method not in CALIBRATION_METHODS:
+            raise ValueError(f"unknown calibration method {self.method!r}; choose one of {list(CALIBRATION_METHODS)}")
 
-def calibrate(subject_seed: int, cfg: CalibrationConfig | None = None, session_seed: int | None = None) -> TRCA:
-    """Synthesise the cued calibration block of subject ``subject_seed`` and fit ensemble TRCA."""
+
+def calibrate(
+    subject_seed: int, cfg: CalibrationConfig | None = None, session_seed: int | None = None
+) -> PhaseLockedTemplates:
+    """Synthesise the cued calibration block of subject ``subject_seed`` and fit ensemble TRCA or TDCA (``cfg.method``)."""
     cfg = cfg or CalibrationConfig()
     fs = cfg.sample_rate_hz
     session = subject_seed + CALIBRATION_SESSION_OFFSET if session_seed is None else session_seed
@@ -75,5 +87,9 @@ def calibrate(subject_seed: int, cfg: CalibrationConfig | None = None, session_s
     epochs = np.stack([filtered[:, :, i : i + n] for i in idx])
     start_times = [recording.start_time_s + i / fs for i in idx]  # the sample actually taken
     phases = np.stack([[s.phase_rad(t0) for s in stimuli] for t0 in start_times])
-    model = TRCA(cfg.frequencies_hz, cfg.window_s, fs, ensemble=True, fold_periods=cfg.fold_periods)
+    model: PhaseLockedTemplates
+    if cfg.method == "tdca":
+        model = TDCA(cfg.frequencies_hz, cfg.window_s, fs, fold_periods=cfg.fold_periods)
+    else:
+        model = TRCA(cfg.frequencies_hz, cfg.window_s, fs, ensemble=True, fold_periods=cfg.fold_periods)
     return model.fit(epochs, order, phases)

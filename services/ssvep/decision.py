@@ -118,10 +118,25 @@ development subjects (seeds 0-23, closed loop): 2 agreeing windows gave 84.9 % w
 0.31 false activations/min, 3 windows 82.1 % at 0.25/min; the 3-window rule keeps a margin below
 the 0.3/min limit. docs/bci.md has the grid and the unseen subjects' figures."""
 
+TDCA_DECISION = DecisionConfig(threshold_z=3.75, margin_z=1.0, agreeing_windows=3, dead_time_s=1.5)
+"""The rule for the calibrated TDCA decoder on its own (``--decoder tdca``, 1.5 s windows, rest not
+refitted). Chosen on the development subjects (closed loop): z 3.5 gave 84.7 % within 2.5 s at
+0.28 false activations/min and 0.9 % wrong, at the limits; z 3.75 gives 79.7 % at 0.20/min and
+0.6 % wrong, and 0.08/min over 25 idle minutes. docs/bci.md has the figures."""
+
+TDCA_HYBRID_DECISION = DecisionConfig(threshold_z=3.5, margin_z=1.0, agreeing_windows=3, dead_time_s=1.5)
+"""The rule for TDCA and filter-bank CCA combined (``--decoder tdca+fbcca``: as ``etrca+fbcca`` with
+TDCA on the five nested tails; 2 s windows, rest refitted every 5 s). Chosen on the development
+subjects (seeds 0-23, closed loop) and on idle rest: z 3.25 gave 85.4 % within 2.5 s at 0.10 false
+activations/min of session rest but 0.40/min over 25 idle minutes; z 3.5 gives 83.5 % at 0.04/min
+and 0.2/min idle. docs/bci.md has the grid and the unseen subjects' figures."""
+
 DEFAULT_RULES: dict[str, DecisionConfig] = {
     "fbcca": DecisionConfig(),
     "cca": DecisionConfig(),
     "etrca": ETRCA_DECISION,
     "etrca+fbcca": HYBRID_DECISION,
+    "tdca": TDCA_DECISION,
+    "tdca+fbcca": TDCA_HYBRID_DECISION,
 }
 """Each online decoder's default rule (their z-scores have different tails, so one rule does not fit all)."""

@@ -3,14 +3,15 @@
 Subscribes ``bci/eeg`` and ``ui/stimuli``; every ``hop_s`` of EEG it classifies the last
 ``window_s`` with filter-bank CCA (or CCA; or with ``--decoder etrca --model PATH`` the calibrated
 ensemble TRCA, windows of the model's length aligned to each stimulus's phase; or with
-``--decoder etrca+fbcca --model PATH`` both on the same window, their rest z-scores summed) and
-publishes the per-stimulus scores; it publishes an
+``--decoder etrca+fbcca --model PATH`` both on the same window, their rest z-scores summed;
+``tdca`` and ``tdca+fbcca`` the same with a TDCA model) and publishes the per-stimulus scores; it publishes an
 intent only when :class:`services.ssvep.decision.DecisionRule` is confident. The first
 ``rest_calibration_s`` of EEG calibrate the per-class normalisation: the user should rest then.
 Every dropped chunk and every reset is logged with its reason; the service keeps running.
 
-``surrogate ssvep calibrate --subject-seed N --out PATH.npz`` runs the cued calibration block
-(:mod:`services.ssvep.calibration`) and writes the eTRCA model (:mod:`services.ssvep.trca_model`).
+``surrogate ssvep calibrate --subject-seed N [--method tdca] --out PATH.npz`` runs the cued
+calibration block (:mod:`services.ssvep.calibration`) and writes the eTRCA or TDCA model
+(:mod:`services.ssvep.model_file`).
 """
 
 from __future__ import annotations
@@ -27,8 +28,9 @@ from schemas.bci import EegChunk, Intent, SsvepScores, Stimulus, StimulusSet
 from services.bus_api import Bus
 from services.eeg.stimuli import timings_from_set
 from services.runtime import service_main
-from services.ssvep.calibration import CALIBRATION_SESSION_OFFSET, CalibrationConfig, calibrate
+from services.ssvep.calibration import CALIBRATION_METHODS, CALIBRATION_SESSION_OFFSET, CalibrationConfig, calibrate
 from services.ssvep.decision import DEFAULT_RULES, DecisionConfig
+from services.ssvep.model_file import ModelFileError, load_model, model_method, save_model
 from services.ssvep.online import (
     CALIBRATED_DECODERS,
     DEFAULT_REST_REFIT_S,
@@ -37,8 +39,8 @@ from services.ssvep.online import (
     OnlineDecoder,
     OnlineDecoderConfig,
     WindowResult,
+    calibration_method,
 )
-from services.ssvep.trca_model import ModelFileError, load_model, save_model
 from services.subscription import Received
 
 log = logging.getLogger("surrogate.ssvep")
@@ -70,7 +72,7 @@ class SsvepConfig(BaseModel):
     )
     model: str = Field(
         "",
-        description="etrca, etrca+fbcca: model file from `surrogate ssvep calibrate` (sets the window length)",
+        description="calibrated decoders (etrca, tdca, etrca+fbcca, tdca+fbcca): model file from `surrogate ssvep calibrate` (sets the window length)",
     )
     threshold_z: float | None = Field(
         None, description=f"z-score a window needs to vote; default per decoder: {_per_decoder('threshold_z')}"
@@ -105,9 +107,16 @@ class SsvepConfig(BaseModel):
             if not self.model:
                 raise ValueError(f"decoder {self.decoder!r} needs --model PATH (from `surrogate ssvep calibrate`)")
             try:
-                load_model(self.model, _DEFAULTS.frequencies_hz, self.sample_rate_hz, _DEFAULTS.channel_names)
+                model, _ = load_model(
+                    self.model, _DEFAULTS.frequencies_hz, self.sample_rate_hz, _DEFAULTS.channel_names
+                )
             except ModelFileError as exc:
                 raise ValueError(str(exc)) from exc
+            if model_method(model) != calibration_method(self.decoder):
+                raise ValueError(
+                    f"{self.model!r} holds a {model_method(model)} model; --decoder {self.decoder} needs one from "
+                    f"`surrogate ssvep calibrate --method {calibration_method(self.decoder)}`"
+                )
         return self
 
     def decision(self) -> DecisionConfig:
@@ -258,14 +267,21 @@ def calibrate_main(argv: list[str]) -> int:
     d = CalibrationConfig()
     parser = argparse.ArgumentParser(prog="surrogate ssvep calibrate", description=calibrate.__doc__)
     parser.add_argument("--subject-seed", type=int, required=True, help="the subject (as `surrogate eeg --seed`)")
+    parser.add_argument(
+        "--method",
+        default=d.method,
+        choices=CALIBRATION_METHODS,
+        help=f"etrca (ensemble TRCA, for --decoder etrca and etrca+fbcca) or tdca (for tdca and tdca+fbcca); "
+        f"default {d.method}",
+    )
     parser.add_argument("--preset", default=d.preset, help="SNR preset: weak, typical, good")
     parser.add_argument("--trials-per-class", type=int, default=d.trials_per_class)
     parser.add_argument(
         "--window-s",
         type=float,
         default=d.window_s,
-        help=f"window the model will classify online [s] (default {d.window_s}, for --decoder etrca; "
-        "2.0 for etrca+fbcca)",
+        help=f"window the model will classify online [s] (default {d.window_s}, for --decoder etrca or tdca; "
+        "2.0 for etrca+fbcca and tdca+fbcca)",
     )
     parser.add_argument(
         "--epoch-s", type=float, default=d.epoch_s, help="fitted epoch per trial, from --allowance-s after the cue [s]"
@@ -288,6 +304,7 @@ def calibrate_main(argv: list[str]) -> int:
     parser.add_argument("--out", required=True, help="model file to write (.npz)")
     args = parser.parse_args(argv)
     cfg = CalibrationConfig(
+        method=args.method,
         preset=args.preset,
         trials_per_class=args.trials_per_class,
         window_s=args.window_s,
@@ -307,7 +324,7 @@ def calibrate_main(argv: list[str]) -> int:
         preset=args.preset,
     )
     print(
-        f"eTRCA model of subject {args.subject_seed} ({args.preset}, {args.trials_per_class} trials/class, "
+        f"{'TDCA' if args.method == 'tdca' else 'eTRCA'} model of subject {args.subject_seed} ({args.preset}, {args.trials_per_class} trials/class, "
         f"window {args.window_s} s, {len(model.rejected_trials_)} epochs rejected) written to {path}"
     )
     return 0

@@ -14,7 +14,7 @@ window, decode every ``hop_s``, normalise against rest, and let :class:`Decision
   empties the window so no window mixes two sets.
 - Channels are matched by name, so the order in which a chunk lists them does not matter.
 - ``etrca``: a calibrated ensemble TRCA (:mod:`services.ssvep.calibration`, file format in
-  :mod:`services.ssvep.trca_model`); the window is the model's length, and each class's template
+  :mod:`services.ssvep.model_file`); the window is the model's length, and each class's template
   is read from the phase its stimulus has at the window's first sample (``ui/stimuli`` stamp and
   ``phase_rad``, via :class:`services.eeg.stimuli.StimulusTiming`). Rest normalisation and the
   rule are as for FBCCA, with :data:`services.ssvep.decision.ETRCA_DECISION` as its rule.
@@ -24,6 +24,9 @@ window, decode every ``hop_s``, normalise against rest, and let :class:`Decision
   The short tails weigh the newest EEG (a fresh gaze), the long ones average more of it, and
   FBCCA's phase-free evidence is partly independent of the template match. Rule
   :data:`services.ssvep.decision.HYBRID_DECISION`; rest refitted every 5 s by default.
+- ``tdca``, ``tdca+fbcca``: the same with a TDCA model (:mod:`services.ssvep.tdca`, ``surrogate
+  ssvep calibrate --method tdca``) in place of ensemble TRCA; rules
+  :data:`services.ssvep.decision.TDCA_DECISION` and :data:`services.ssvep.decision.TDCA_HYBRID_DECISION`.
 """
 
 from __future__ import annotations
@@ -38,16 +41,32 @@ from services.ssvep.cca import CCA
 from services.ssvep.decision import DecisionConfig, DecisionRule
 from services.ssvep.fbcca import FilterBankCCA
 from services.ssvep.filterbank import FilterBankDesign, StreamingFilterBank
+from services.ssvep.model_file import ModelFileError, load_model, model_method
 from services.ssvep.normalization import CombinedRest
-from services.ssvep.trca import TRCA
-from services.ssvep.trca_model import load_model
+from services.ssvep.templates import PhaseLockedTemplates
 from services.ssvep.window import SlidingWindow
 
-ONLINE_DECODERS = ("fbcca", "cca", "etrca", "etrca+fbcca")
-CALIBRATED_DECODERS = ("etrca", "etrca+fbcca")
-"""Decoders that need a model file from ``surrogate ssvep calibrate``."""
-DEFAULT_REST_REFIT_S: dict[str, float] = {"fbcca": 0.0, "cca": 0.0, "etrca": 0.0, "etrca+fbcca": 5.0}
-"""Each decoder's default ``rest_refit_s`` (the combined decoder was tuned with refitting; the others without)."""
+ONLINE_DECODERS = ("fbcca", "cca", "etrca", "etrca+fbcca", "tdca", "tdca+fbcca")
+CALIBRATED_DECODERS = ("etrca", "etrca+fbcca", "tdca", "tdca+fbcca")
+"""Decoders that need a model file from ``surrogate ssvep calibrate`` (``--method`` the part before ``+``)."""
+HYBRID_DECODERS = ("etrca+fbcca", "tdca+fbcca")
+"""A calibrated template decoder on nested tails of the window plus filter-bank CCA, z-scores combined."""
+DEFAULT_REST_REFIT_S: dict[str, float] = {
+    "fbcca": 0.0,
+    "cca": 0.0,
+    "etrca": 0.0,
+    "etrca+fbcca": 5.0,
+    "tdca": 0.0,
+    "tdca+fbcca": 5.0,
+}
+"""Each decoder's default ``rest_refit_s`` (the combined decoders were tuned with refitting; the others without)."""
+
+
+def calibration_method(decoder: str) -> str:
+    """The ``surrogate ssvep calibrate --method`` a calibrated decoder's model file comes from."""
+    if decoder not in CALIBRATED_DECODERS:
+        raise ValueError(f"decoder {decoder!r} needs no calibration")
+    return decoder.split("+")[0]
 
 
 @dataclass(frozen=True)
@@ -73,11 +92,11 @@ class OnlineDecoderConfig:
     """Filtered samples discarded after a filter reset (the filters' transient)."""
     decision: DecisionConfig = field(default_factory=DecisionConfig)
     hybrid_tails_s: tuple[float, ...] = (2.0, 1.75, 1.5, 1.25, 1.0)
-    """``etrca+fbcca``: ensemble TRCA scores the newest this many seconds of each window (each a
+    """``etrca+fbcca``, ``tdca+fbcca``: the template decoder scores the newest this many seconds of each window (each a
     part of the combined z-score, with filter-bank CCA on the whole window); lengths above the
     window are left out. Shorter tails weigh the newest EEG, where a fresh gaze's SSVEP is."""
     model_path: str = ""
-    """``etrca`` only: the model file of ``surrogate ssvep calibrate``; its window length replaces ``window_s``."""
+    """Calibrated decoders only: the model file of ``surrogate ssvep calibrate``; its window length replaces ``window_s``."""
 
     def __post_init__(self) -> None:
         if self.decoder not in ONLINE_DECODERS:
@@ -129,12 +148,13 @@ class StepResult:
 class OnlineDecoder:
     """Stateful online SSVEP decoding; feed :meth:`push` every chunk and :meth:`set_stimuli` every set."""
 
-    def __init__(self, cfg: OnlineDecoderConfig | None = None, model: TRCA | None = None) -> None:
-        """``model``: a fitted ensemble TRCA for ``etrca`` (else it is read from ``cfg.model_path``).
+    def __init__(self, cfg: OnlineDecoderConfig | None = None, model: PhaseLockedTemplates | None = None) -> None:
+        """``model``: a fitted ensemble TRCA (``etrca``, ``etrca+fbcca``) or TDCA (``tdca``, ``tdca+fbcca``);
+        else it is read from ``cfg.model_path``.
 
-        Raises :class:`services.ssvep.trca_model.ModelFileError` for a missing or mismatched model file."""
+        Raises :class:`services.ssvep.model_file.ModelFileError` for a missing or mismatched model file."""
         cfg = cfg or OnlineDecoderConfig()
-        self.trca: TRCA | None = None
+        self.trca: PhaseLockedTemplates | None = None
         if cfg.decoder in CALIBRATED_DECODERS:
             if model is None:
                 if not cfg.model_path:
@@ -144,8 +164,14 @@ class OnlineDecoder:
                 model, _ = load_model(cfg.model_path, cfg.frequencies_hz, cfg.sample_rate_hz, cfg.channel_names)
             elif tuple(model.frequencies_hz) != tuple(cfg.frequencies_hz) or model.sample_rate_hz != cfg.sample_rate_hz:
                 raise ValueError(
-                    f"eTRCA model for {list(model.frequencies_hz)} Hz at {model.sample_rate_hz} Hz does not match "
+                    f"calibrated model for {list(model.frequencies_hz)} Hz at {model.sample_rate_hz} Hz does not match "
                     f"the decoder's {list(cfg.frequencies_hz)} Hz at {cfg.sample_rate_hz} Hz"
+                )
+            if model_method(model) != calibration_method(cfg.decoder):
+                source = repr(cfg.model_path) if cfg.model_path else "the model given"
+                raise ModelFileError(
+                    f"{source} holds a {model_method(model)} model; --decoder {cfg.decoder} needs one from "
+                    f"`surrogate ssvep calibrate --method {calibration_method(cfg.decoder)}`"
                 )
             self.trca = model
             cfg = replace(cfg, window_s=float(model.window_s))
@@ -157,9 +183,9 @@ class OnlineDecoder:
         self._hop = max(1, round(c.hop_s * c.sample_rate_hz))
         self._settle = round(c.settle_s * c.sample_rate_hz)
         self.decoder: CCA | FilterBankCCA | None
-        if c.decoder == "etrca":
+        if c.decoder in ("etrca", "tdca"):
             self.decoder = None
-        elif c.decoder in ("fbcca", "etrca+fbcca"):
+        elif c.decoder in ("fbcca", *HYBRID_DECODERS):
             self.decoder = FilterBankCCA(c.frequencies_hz, c.sample_rate_hz, c.n_harmonics, squared=c.squared).fit()
         else:
             self.decoder = CCA(c.frequencies_hz, c.sample_rate_hz, c.n_harmonics).fit()
@@ -167,7 +193,7 @@ class OnlineDecoder:
         n_rest = max(20, int(c.rest_calibration_s / c.hop_s))
         refit = round(c.rest_refit_s / c.hop_s)
         self._tails = [round(c.window_s * c.sample_rate_hz)]
-        if c.decoder == "etrca+fbcca":
+        if c.decoder in HYBRID_DECODERS:
             self._tails = sorted(
                 {round(t * c.sample_rate_hz) for t in c.hybrid_tails_s if 0 < t <= c.window_s + 1e-9}, reverse=True
             )
