@@ -2,8 +2,9 @@
 
 Decode cost is the decoder's ``decision_function`` on one already filtered window (the online
 service filters the stream causally once per chunk; that cost is reported separately as
-``filter_bank`` per second of signal). ``etrca+fbcca`` is the whole per-window work of the
-combined online decoder: ensemble TRCA on its five nested tails plus filter-bank CCA. Run::
+``filter_bank`` per second of signal). ``etrca+fbcca`` and ``tdca+fbcca`` are the whole per-window
+work of the combined online decoders: ensemble TRCA or TDCA on the five nested tails plus
+filter-bank CCA. Run::
 
     python benchmarks/ssvep_decode.py [--window 2.0] [--repeats 200] [--json PATH]
 
@@ -33,6 +34,8 @@ from services.ssvep.cca import CCA
 from services.ssvep.fbcca import FilterBankCCA
 from services.ssvep.filterbank import FilterBankDesign, StreamingFilterBank
 from services.ssvep.online import OnlineDecoderConfig
+from services.ssvep.tdca import TDCA
+from services.ssvep.templates import PhaseLockedTemplates
 from services.ssvep.trca import TRCA
 
 DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "ssvep_decode.json"
@@ -82,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         "fbcca": FilterBankCCA(FREQUENCIES_HZ, FS).fit(),
         "trca": TRCA(FREQUENCIES_HZ, args.window, FS, ensemble=False).fit(calibration, labels),
         "etrca": TRCA(FREQUENCIES_HZ, args.window, FS, ensemble=True).fit(calibration, labels),
+        "tdca": TDCA(FREQUENCIES_HZ, args.window, FS).fit(calibration, labels),
     }
     hybrid_trca = TRCA(FREQUENCIES_HZ, args.window, FS, ensemble=True, fold_periods=True).fit(calibration, labels)
     hybrid_fbcca = decoders["fbcca"]
@@ -91,9 +95,15 @@ def main(argv: list[str] | None = None) -> int:
         hybrid_trca.tail_decision_function(window, phases, tails)
         hybrid_fbcca.decision_function(window)
 
+    hybrid_tdca = decoders["tdca"]
+
+    def tdca_hybrid() -> None:  # what `--decoder tdca+fbcca` computes per window
+        hybrid_tdca.tail_decision_function(window, phases, tails)
+        hybrid_fbcca.decision_function(window)
+
     results: dict[str, dict[str, float]] = {}
     for name, decoder in decoders.items():
-        if isinstance(decoder, TRCA):
+        if isinstance(decoder, PhaseLockedTemplates):
             fn = lambda d=decoder: d.decision_function(window, phases)  # noqa: E731
         else:
             fn = lambda d=decoder: d.decision_function(window)  # noqa: E731
@@ -101,14 +111,16 @@ def main(argv: list[str] | None = None) -> int:
         results[name] = {"ms_per_decode": med, "p90_ms": p90, "window_s": args.window}
     med, p90 = median_ms(hybrid, args.repeats)
     results["etrca+fbcca"] = {"ms_per_decode": med, "p90_ms": p90, "window_s": args.window, "etrca_tails": len(tails)}
+    med, p90 = median_ms(tdca_hybrid, args.repeats)
+    results["tdca+fbcca"] = {"ms_per_decode": med, "p90_ms": p90, "window_s": args.window, "tdca_tails": len(tails)}
     results["synthesis"] = {"ms_per_s_of_signal": synth_ms, "p90_ms": synth_p90, "realtime_factor": 1000.0 / synth_ms}
     results["filter_bank"] = {"ms_per_s_of_signal": filter_ms, "p90_ms": filter_p90}
 
     print(f"SSVEP decode cost, {args.window:.1f} s window, 8 channels, 4 classes, one thread (median / p90 ms)")
-    for name in [*decoders, "etrca+fbcca"]:
+    for name in [*decoders, "etrca+fbcca", "tdca+fbcca"]:
         r = results[name]
         print(
-            f"  {name:<8}{r['ms_per_decode']:8.3f}{r['p90_ms']:8.3f}   target <= 2 ms: {'ok' if r['ms_per_decode'] <= 2.0 else 'MISSED'}"
+            f"  {name:<11}{r['ms_per_decode']:8.3f}{r['p90_ms']:8.3f}   target <= 2 ms: {'ok' if r['ms_per_decode'] <= 2.0 else 'MISSED'}"
         )
     print(f"EEG synthesis: {synth_ms:.2f} ms per second of signal ({1000.0 / synth_ms:.0f}x real time)")
     print(f"filter bank (notch + 5 sub-bands, streamed): {filter_ms:.2f} ms per second of signal")

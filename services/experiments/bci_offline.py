@@ -10,7 +10,10 @@ and the ITR counts ``window + 0.5 s`` per selection (gaze shift).
 
 Decoders: ``cca`` (standard CCA, raw argmax), ``fbcca`` (filter-bank CCA, argmax of per-class
 rest z-scores), ``trca`` and ``etrca`` (filter-bank TRCA / ensemble TRCA with phase-locked
-templates). ``ablation`` also reports ``cca_z`` and ``fbcca_raw``.
+templates, the plain mean of the calibration epochs as Nakanishi 2018), ``tdca`` (Liu 2021, templates
+folded over the stimulus periods, as it is calibrated for online use). ``ablation`` also reports
+``cca_z``, ``fbcca_raw`` and ``etrca_folded`` (ensemble TRCA with folded templates, the fair
+comparison for ``tdca``).
 """
 
 from __future__ import annotations
@@ -29,11 +32,13 @@ from services.ssvep.fbcca import FilterBankCCA
 from services.ssvep.filterbank import FilterBankDesign, filter_continuous
 from services.ssvep.itr import wolpaw_itr_bits_per_min
 from services.ssvep.normalization import RestNormalizer
+from services.ssvep.tdca import TDCA
+from services.ssvep.templates import PhaseLockedTemplates
 from services.ssvep.trca import TRCA
 
 FREQUENCIES_HZ: tuple[float, ...] = (6.0, 8.0, 9.0, 10.0)
-DECODERS: tuple[str, ...] = ("cca", "fbcca", "trca", "etrca")
-ABLATIONS: tuple[str, ...] = ("cca_z", "fbcca_raw")
+DECODERS: tuple[str, ...] = ("cca", "fbcca", "trca", "etrca", "tdca")
+ABLATIONS: tuple[str, ...] = ("cca_z", "fbcca_raw", "etrca_folded")
 PRESETS: tuple[str, ...] = ("weak", "typical", "good")
 WINDOWS_S: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
 FIRST_EVALUATION_SEED = 1000
@@ -111,11 +116,16 @@ def evaluate_subject(seed: int, preset_name: str, cfg: OfflineConfig) -> dict[st
                 correct["cca"][key], correct["cca_z"][key] = hits_raw, hits_z
             else:
                 correct["fbcca"][key], correct["fbcca_raw"][key] = hits_z, hits_raw
-        for name, ensemble in (("trca", False), ("etrca", True)):
-            trca = TRCA(cfg.frequencies_hz, window_s, fs, ensemble=ensemble)
-            x_cal = _epochs(filtered, recording, calib_starts, calibration_samples)
-            trca.fit(x_cal, calib_labels, _phases_at(stimuli, calib_starts))
-            predicted = trca.predict(x_test, test_phases)
+        x_cal = _epochs(filtered, recording, calib_starts, calibration_samples)
+        templates: dict[str, PhaseLockedTemplates] = {
+            "trca": TRCA(cfg.frequencies_hz, window_s, fs, ensemble=False),
+            "etrca": TRCA(cfg.frequencies_hz, window_s, fs, ensemble=True),
+            "etrca_folded": TRCA(cfg.frequencies_hz, window_s, fs, ensemble=True, fold_periods=True),
+            "tdca": TDCA(cfg.frequencies_hz, window_s, fs),
+        }
+        for name, model in templates.items():
+            model.fit(x_cal, calib_labels, _phases_at(stimuli, calib_starts))
+            predicted = model.predict(x_test, test_phases)
             correct[name][key] = int(np.sum(predicted == test_labels))
     correct["n_trials"] = counts
     return correct
