@@ -154,7 +154,7 @@ class OnlineDecoder:
 
         Raises :class:`services.ssvep.model_file.ModelFileError` for a missing or mismatched model file."""
         cfg = cfg or OnlineDecoderConfig()
-        self.trca: PhaseLockedTemplates | None = None
+        self.templates: PhaseLockedTemplates | None = None
         if cfg.decoder in CALIBRATED_DECODERS:
             if model is None:
                 if not cfg.model_path:
@@ -173,7 +173,7 @@ class OnlineDecoder:
                     f"{source} holds a {model_method(model)} model; --decoder {cfg.decoder} needs one from "
                     f"`surrogate ssvep calibrate --method {calibration_method(cfg.decoder)}`"
                 )
-            self.trca = model
+            self.templates = model
             cfg = replace(cfg, window_s=float(model.window_s))
         self.cfg = cfg
         c = self.cfg
@@ -199,7 +199,7 @@ class OnlineDecoder:
             )
             if not self._tails:
                 raise ValueError(f"no hybrid_tails_s {c.hybrid_tails_s} fits the {c.window_s} s window")
-        n_parts = (len(self._tails) if self.trca is not None else 0) + (self.decoder is not None)
+        n_parts = (len(self._tails) if self.templates is not None else 0) + (self.decoder is not None)
         self.rest = CombinedRest(n_parts, n_rest, refit, max(n_rest, round(c.rest_history_s / c.hop_s)))
         self._next_first_sample: int | None = None
         self._next_seq: int | None = None
@@ -313,9 +313,9 @@ class OnlineDecoder:
     def _decode(self, end_time_s: float) -> WindowResult | None:
         window = self._window.window()[None]
         parts = []
-        if self.trca is not None:
+        if self.templates is not None:
             phases = self._start_phases(end_time_s, window.shape[-1])[None]
-            parts.extend(self.trca.tail_decision_function(window, phases, self._tails)[0])
+            parts.extend(self.templates.tail_decision_function(window, phases, self._tails)[0])
         if self.decoder is not None:
             parts.append(self.decoder.decision_function(window)[0])
         scores = parts[0]  # eTRCA correlations for the calibrated decoders, else (FB)CCA's
