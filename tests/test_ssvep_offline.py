@@ -38,6 +38,11 @@ def test_ensemble_trca_reaches_88_percent_at_1_s_with_6_calibration_trials(typic
     assert accuracy(typical_results, "etrca", "1.0") >= 0.88
 
 
+def test_tdca_beats_ensemble_trca_at_1_s_with_the_same_calibration(typical_results: list) -> None:  # type: ignore[type-arg]
+    assert accuracy(typical_results, "tdca", "1.0") >= 0.88
+    assert accuracy(typical_results, "tdca", "1.0") > accuracy(typical_results, "etrca_folded", "1.0")
+
+
 def test_filter_bank_and_calibration_help(typical_results: list) -> None:  # type: ignore[type-arg]
     assert accuracy(typical_results, "fbcca", "2.0") > accuracy(typical_results, "cca", "2.0")
     assert accuracy(typical_results, "etrca", "1.0") > accuracy(typical_results, "fbcca", "1.0")

@@ -4,8 +4,8 @@ Sub-commands:
 
 - ``bci``: offline SSVEP evaluation (:mod:`services.experiments.bci_offline`) and, when
   :mod:`services.experiments.bci_online` exists, the online run in the stack
-  (``run_online(args) -> dict``): by default ``--decoder etrca+fbcca`` on subject seeds
-  1000-1002 at rtf 2, pooled; flags for it go through as ``--online-<flag> VALUE`` (e.g.
+  (``run_online(args) -> dict``): by default ``--decoder tdca+fbcca`` on subject seeds
+  1000-1005 at rtf 2, pooled; flags for it go through as ``--online-<flag> VALUE`` (e.g.
   ``--online-decoder fbcca --online-seeds 1000``). Writes ``bci.json``, ``bci_accuracy.png`` and
   ``bci_itr.png``.
 """
@@ -60,10 +60,12 @@ def plot_offline(offline: dict, out_dir: Path) -> list[Path]:  # type: ignore[ty
     return paths
 
 
-ONLINE_DEFAULTS = {"online_decoder": "etrca+fbcca", "online_seeds": "1000-1002", "online_rtf": "2"}
+ONLINE_DEFAULTS = {"online_decoder": "tdca+fbcca", "online_seeds": "1000-1005", "online_rtf": "2"}
 """What ``surrogate experiment bci`` measures online unless told otherwise (``--online-decoder fbcca``,
 ``--online-seeds 1000``, ``--online-rtf 1``, ...): the best online decoder, calibrated per subject,
-on three subjects no default was tuned on, at twice real time (everything runs on sim time)."""
+on six subjects no default was tuned on, at twice real time (everything runs on sim time). Six, not
+three: with three sessions (72 commands, 9 min of rest) one event moves the wrong-command rate by
+1.4 % and the false-activation rate by 0.11/min, too coarse for targets of 1 % and 0.3/min."""
 
 
 def run_online_part(args: argparse.Namespace) -> dict:  # type: ignore[type-arg]
