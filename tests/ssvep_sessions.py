@@ -1,14 +1,18 @@
-"""Shared pieces of the SSVEP tests: a short four-arrow scenario and an idle stream fed to a decoder."""
+"""Shared pieces of the SSVEP tests: a short four-arrow scenario, a good user commanding through it
+in the closed loop, and an idle stream fed to a decoder."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 from services.eeg.stimuli import StimulusTiming
 from services.eeg.subject import SubjectModel
 from services.eeg.synthesizer import EegSynthesizer
-from services.ssvep.online import Chunk, OnlineDecoder
+from services.experiments.bci_closed_loop import ClosedLoopConfig, run_subject
+from services.ssvep.calibration import CalibrationConfig
+from services.ssvep.online import Chunk, OnlineDecoder, OnlineDecoderConfig
 
 FS = 256.0
 
@@ -27,6 +31,24 @@ def short_scenario(path: Path, commands: list[str]) -> str:
     lines = ["script:", "  - rest: 35", *(f"  - {c}" for c in commands), "  - rest: 10"]
     path.write_text(FOUR_ARROWS + "\n".join(lines) + "\n")
     return str(path)
+
+
+COMMANDS = ["go: forward", "go: left", "go: right", "select: stop", "go: left", "go: forward"]
+
+
+def good_user_session(
+    tmp_path: Path, decoder: OnlineDecoderConfig, calibration: CalibrationConfig | None = None
+) -> dict[str, Any]:
+    """Closed-loop figures of a good-preset user (subject 4) giving :data:`COMMANDS` with ``decoder``
+    (calibrated first with ``calibration`` if it needs a model)."""
+    cfg = replace(
+        ClosedLoopConfig(),
+        scenario=short_scenario(tmp_path / "short.yaml", COMMANDS),
+        preset="good",
+        decoder=decoder,
+        calibration=calibration or CalibrationConfig(),
+    )
+    return run_subject(4, cfg)
 
 
 @dataclass

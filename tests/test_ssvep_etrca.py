@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 from pydantic import ValidationError
-from ssvep_sessions import idle_stream, short_scenario
+from ssvep_sessions import good_user_session, idle_stream
 
-from services.experiments.bci_closed_loop import ClosedLoopConfig, run_subject
 from services.ssvep.calibration import CalibrationConfig, calibrate
 from services.ssvep.decision import ETRCA_DECISION
 from services.ssvep.main import SsvepConfig
@@ -63,13 +61,8 @@ def test_a_missing_corrupt_or_mismatched_model_is_a_clear_error(model_file: Path
     assert SsvepConfig.model_validate({"decoder": "etrca", "model": str(model_file)}).decision() == ETRCA_DECISION
 
 
-COMMANDS = ["go: forward", "go: left", "go: right", "select: stop", "go: left", "go: forward"]
-
-
 def test_a_good_user_commands_within_2_5_s_with_etrca_in_the_closed_loop(tmp_path: Path) -> None:
-    scenario = short_scenario(tmp_path / "short.yaml", COMMANDS)
-    cfg = replace(ClosedLoopConfig(), scenario=scenario, preset="good", decoder=ETRCA)
-    figures = run_subject(4, cfg)
+    figures = good_user_session(tmp_path, ETRCA)
     assert figures["n_commands"] == 6
     assert figures["n_wrong"] == 0
     assert figures["recognised_within_2_5s"] >= 5 / 6

@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
 from pydantic import ValidationError
-from ssvep_sessions import idle_stream, short_scenario
-from test_ssvep_etrca import COMMANDS
+from ssvep_sessions import good_user_session, idle_stream
 
-from services.experiments.bci_closed_loop import ClosedLoopConfig, run_subject
 from services.ssvep.calibration import CalibrationConfig, calibrate
 from services.ssvep.decision import HYBRID_DECISION
 from services.ssvep.main import SsvepConfig
@@ -38,14 +35,7 @@ def test_the_service_config_needs_a_model_and_takes_the_hybrid_defaults(tmp_path
 
 
 def test_a_good_user_commands_within_2_5_s_with_the_hybrid_in_the_closed_loop(tmp_path: Path) -> None:
-    cfg = replace(
-        ClosedLoopConfig(),
-        scenario=short_scenario(tmp_path / "short.yaml", COMMANDS),
-        preset="good",
-        decoder=HYBRID,
-        calibration=CalibrationConfig(window_s=2.0),
-    )
-    figures = run_subject(4, cfg)
+    figures = good_user_session(tmp_path, HYBRID, CalibrationConfig(window_s=2.0))
     assert figures["n_commands"] == 6
     assert figures["n_wrong"] == 0
     assert figures["recognised_within_2_5s"] >= 5 / 6

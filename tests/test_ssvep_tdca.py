@@ -9,10 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pydantic import ValidationError
-from ssvep_sessions import idle_stream, short_scenario
-from test_ssvep_etrca import COMMANDS
+from ssvep_sessions import good_user_session, idle_stream
 
-from services.experiments.bci_closed_loop import ClosedLoopConfig, run_subject
 from services.experiments.bci_offline import OfflineConfig, evaluate_subject
 from services.ssvep.arrays import DecoderInputError
 from services.ssvep.calibration import CalibrationConfig, calibrate
@@ -124,14 +122,7 @@ def test_bad_parameters_are_refused() -> None:
 
 
 def test_a_good_user_commands_within_2_5_s_with_tdca_fbcca_in_the_closed_loop(tmp_path: Path) -> None:
-    cfg = replace(
-        ClosedLoopConfig(),
-        scenario=short_scenario(tmp_path / "short.yaml", COMMANDS),
-        preset="good",
-        decoder=TDCA_HYBRID,
-        calibration=TDCA_2S,
-    )
-    figures = run_subject(4, cfg)
+    figures = good_user_session(tmp_path, TDCA_HYBRID, TDCA_2S)
     assert figures["n_commands"] == 6
     assert figures["n_wrong"] == 0
     assert figures["recognised_within_2_5s"] >= 5 / 6
