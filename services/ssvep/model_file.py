@@ -32,9 +32,8 @@ from services.ssvep.tdca import TDCA
 from services.ssvep.templates import PhaseLockedTemplates
 from services.ssvep.trca import TRCA
 
-MODEL_FORMATS: dict[str, type[PhaseLockedTemplates]] = {"surrogate-etrca": TRCA, "surrogate-tdca": TDCA}
-"""Model file format -> the decoder class it holds."""
-METHOD_OF_FORMAT = {"surrogate-etrca": "etrca", "surrogate-tdca": "tdca"}
+MODEL_FORMATS: dict[str, str] = {"etrca": "surrogate-etrca", "tdca": "surrogate-tdca"}
+"""Calibration method -> the ``format`` its model files carry."""
 MODEL_VERSION = 1
 PHASE_CONVENTION = "schemas.bci.stimulus_phase_rad"
 REQUIRED = (
@@ -73,7 +72,7 @@ def save_model(path: str | Path, model: PhaseLockedTemplates, channel_names: Seq
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     arrays: dict[str, np.ndarray] = dict(
-        format=np.array(f"surrogate-{method}"),
+        format=np.array(MODEL_FORMATS[method]),
         version=np.array(MODEL_VERSION),
         frequencies_hz=np.asarray(model.frequencies_hz, dtype=float),
         sample_rate_hz=np.array(float(model.sample_rate_hz)),
@@ -117,15 +116,17 @@ def load_model(
     if missing:
         raise ModelFileError(f"model file {name} lacks {missing}")
     kind = str(data["format"])
-    if kind not in MODEL_FORMATS or int(data["version"]) != MODEL_VERSION:
+    method = {f: m for m, f in MODEL_FORMATS.items()}.get(kind)
+    if method is None or int(data["version"]) != MODEL_VERSION:
         raise ModelFileError(
-            f"{name} is format {kind!r} v{int(data['version'])}, expected one of {sorted(MODEL_FORMATS)} v{MODEL_VERSION}"
+            f"{name} is format {kind!r} v{int(data['version'])}, expected one of "
+            f"{sorted(MODEL_FORMATS.values())} v{MODEL_VERSION}"
         )
     if str(data["phase_convention"]) != PHASE_CONVENTION:
         raise ModelFileError(
             f"{name} uses phase convention {str(data['phase_convention'])!r}, expected {PHASE_CONVENTION!r}"
         )
-    if kind == "surrogate-tdca":
+    if method == "tdca":
         missing = [k for k in TDCA_REQUIRED if k not in data]
         if missing:
             raise ModelFileError(f"TDCA model file {name} lacks {missing}")
@@ -135,7 +136,7 @@ def load_model(
     templates, filters, weights = data["templates"], data["filters"], data["weights"]
     n_bands, n_classes = weights.shape[0], len(freqs)
     model: PhaseLockedTemplates
-    if kind == "surrogate-tdca":
+    if method == "tdca":
         n_delays = int(data["n_delays"])
         model = TDCA(
             freqs,
