@@ -15,7 +15,8 @@ from services.ssvep.fbcca import FilterBankCCA
 from services.ssvep.filterbank import FilterBankDesign, filter_continuous, subband_weights
 from services.ssvep.itr import wolpaw_bits_per_selection, wolpaw_itr_bits_per_min
 from services.ssvep.references import usable_harmonics
-from services.ssvep.trca import TRCA, fractional_slice, phase_offset_samples
+from services.ssvep.templates import fractional_slice, phase_offset_samples
+from services.ssvep.trca import TRCA
 
 FS = 256.0
 FREQS = (6.0, 8.0, 9.0, 10.0)

@@ -18,9 +18,7 @@ import numpy as np
 from scipy import linalg
 
 from services.ssvep.arrays import DecoderInputError, as_banded
-from services.ssvep.templates import PhaseLockedTemplates, fractional_slice, phase_offset_samples
-
-__all__ = ["TRCA", "fractional_slice", "phase_offset_samples", "trca_filter"]
+from services.ssvep.templates import PhaseLockedTemplates, fractional_slice
 
 
 def trca_filter(trials: np.ndarray, regularization: float = 1e-6) -> np.ndarray:
