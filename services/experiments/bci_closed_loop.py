@@ -40,6 +40,7 @@ from services.ssvep.online import (
     CALIBRATED_DECODERS,
     DEFAULT_REST_REFIT_S,
     HYBRID_DECODERS,
+    TEMPLATE_DECODERS,
     Chunk,
     OnlineDecoder,
     OnlineDecoderConfig,
@@ -171,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         default=None,
         help=f"decoded window [s]; default {base.decoder.window_s} (fbcca, cca, {', '.join(HYBRID_DECODERS)}), "
-        f"{base.calibration.window_s} (etrca, tdca)",
+        f"{base.calibration.window_s} ({', '.join(TEMPLATE_DECODERS)})",
     )
     parser.add_argument(
         "--rest-refit-s",
@@ -203,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     calibrated = args.decoder in CALIBRATED_DECODERS
     if args.window_s is None:
-        args.window_s = base.calibration.window_s if args.decoder in ("etrca", "tdca") else base.decoder.window_s
+        args.window_s = base.calibration.window_s if args.decoder in TEMPLATE_DECODERS else base.decoder.window_s
     if args.rest_refit_s is None:
         args.rest_refit_s = DEFAULT_REST_REFIT_S[args.decoder]
     rule = DEFAULT_RULES[args.decoder]

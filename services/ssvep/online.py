@@ -51,6 +51,8 @@ CALIBRATED_DECODERS = ("etrca", "etrca+fbcca", "tdca", "tdca+fbcca")
 """Decoders that need a model file from ``surrogate ssvep calibrate`` (``--method`` the part before ``+``)."""
 HYBRID_DECODERS = ("etrca+fbcca", "tdca+fbcca")
 """A calibrated template decoder on nested tails of the window plus filter-bank CCA, z-scores combined."""
+TEMPLATE_DECODERS = tuple(d for d in CALIBRATED_DECODERS if d not in HYBRID_DECODERS)
+"""A calibrated template decoder alone, on windows of its model's length."""
 DEFAULT_REST_REFIT_S: dict[str, float] = {
     "fbcca": 0.0,
     "cca": 0.0,
@@ -183,7 +185,7 @@ class OnlineDecoder:
         self._hop = max(1, round(c.hop_s * c.sample_rate_hz))
         self._settle = round(c.settle_s * c.sample_rate_hz)
         self.decoder: CCA | FilterBankCCA | None
-        if c.decoder in ("etrca", "tdca"):
+        if c.decoder in TEMPLATE_DECODERS:
             self.decoder = None
         elif c.decoder in ("fbcca", *HYBRID_DECODERS):
             self.decoder = FilterBankCCA(c.frequencies_hz, c.sample_rate_hz, c.n_harmonics, squared=c.squared).fit()
