@@ -193,17 +193,14 @@ class TDCA(PhaseLockedTemplates):
 
     def _template_side(self, n: int, tails: tuple[int, ...]) -> _TemplateSide:
         """Per-window-length and tails precomputation, cached until the model is refitted."""
-        cache: dict[tuple[int, tuple[int, ...]], _TemplateSide] = getattr(self, "_side_cache", {})
-        if (
-            getattr(self, "_side_cache_of", None) is not self.filters_
-            or getattr(self, "_side_templates", None) is not self.templates_
-        ):
-            cache = {}
-            self._side_cache_of, self._side_templates = self.filters_, self.templates_
-        if (n, tails) not in cache:
-            cache[(n, tails)] = _TemplateSide(self, n, tails)
-        self._side_cache = cache
-        return cache[(n, tails)]
+        cached = getattr(self, "_side_cache", None)  # (filters, templates, {(n, tails): side})
+        if cached is None or cached[0] is not self.filters_ or cached[1] is not self.templates_:
+            fresh: dict[tuple[int, tuple[int, ...]], _TemplateSide] = {}
+            cached = self._side_cache = (self.filters_, self.templates_, fresh)
+        sides: dict[tuple[int, tuple[int, ...]], _TemplateSide] = cached[2]
+        if (n, tails) not in sides:
+            sides[(n, tails)] = _TemplateSide(self, n, tails)
+        return sides[(n, tails)]
 
 
 class _TemplateSide:
