@@ -1,0 +1,1 @@
+"""Vision (seed 001, section III): markers, textured objects, body parts, RGB-D SLAM."""
