@@ -5,7 +5,7 @@
 #   surrogate up compose/demo.yaml --skip-missing    # the same stack until Ctrl-C
 # Format: docs/deployment.md.
 name: demo
-description: Router, recorder, simulator (or a clock source), UI, simulated user, EEG and SSVEP.
+description: Router, recorder, simulator and camera (or a clock source), UI, simulated user, EEG and SSVEP.
 env:
   SURROGATE_LOG: INFO
   MUJOCO_GL: "${MUJOCO_GL:-egl}"
@@ -28,6 +28,12 @@ services:
     depends_on: [router, recorder]
     ready: {timeout_s: 60}
     restart: {policy: on-failure, backoff_initial_s: 0.5, backoff_max_s: 5, max_restarts: 5}
+  camera:
+    command: [surrogate, camera]
+    depends_on: [router, recorder, sim]
+    ready: {timeout_s: 60}
+    restart: {policy: on-failure, backoff_initial_s: 0.5, backoff_max_s: 5, max_restarts: 5}
+    only_with: [sim]
   ui:
     command: [surrogate, ui, --scenario, "${SCENARIO}", --view-rate-hz, "5"]
     depends_on: [router, recorder, sim]

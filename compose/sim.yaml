@@ -3,7 +3,7 @@
 #   surrogate up compose/sim.yaml --duration 10
 # Format: docs/deployment.md.
 name: sim
-description: Zenoh router, MCAP recorder and the MuJoCo simulator.
+description: Zenoh router, MCAP recorder, the MuJoCo simulator and its head camera.
 env:
   SURROGATE_LOG: INFO
   MUJOCO_GL: "${MUJOCO_GL:-egl}"
@@ -20,9 +20,15 @@ services:
     stop_timeout_s: 10
     stop_last: true
   sim:
-    description: MuJoCo iCub world; publishes sim/clock, joint states, camera, wrenches, truth
+    description: MuJoCo iCub world; publishes sim/clock, joint states, sim/state, wrenches, truth
     command: [surrogate, sim]
     depends_on: [router, recorder]
     ready: {timeout_s: 60}   # loading the iCub model and the scene takes a few seconds
     restart: {policy: on-failure, backoff_initial_s: 0.5, backoff_max_s: 5, max_restarts: 5}
     stop_timeout_s: 5
+  camera:
+    description: the RGB-D head camera rendered from sim/state (sim/camera/*)
+    command: [surrogate, camera]
+    depends_on: [router, recorder, sim]
+    ready: {timeout_s: 60}
+    restart: {policy: on-failure, backoff_initial_s: 0.5, backoff_max_s: 5, max_restarts: 5}

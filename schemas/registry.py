@@ -15,6 +15,7 @@ from schemas.base import Message
 from schemas.bci import Attention, EegChunk, Intent, SsvepScores, StimulusSet
 from schemas.foxglove import CameraCalibration, CompressedImage, FrameTransforms, PoseInFrame, RawImage
 from schemas.health import ServiceHealth
+from schemas.lockstep import LockstepAck
 from schemas.planner import MotionGoal, MotionStatus, PlannerState
 from schemas.robot import (
     HANDS,
@@ -26,6 +27,7 @@ from schemas.robot import (
     JointCommand,
     JointState,
     Odometry,
+    SimState,
     Wrench,
 )
 from schemas.vision import Detections
@@ -33,6 +35,12 @@ from schemas.vision import Detections
 DEFAULT_NAMESPACE = "surrogate"
 HEALTH_PREFIX = "health"
 """Liveliness tokens live at ``<ns>/health/<service>`` (a separate key space from pub/sub)."""
+LOCKSTEP_PREFIX = "lockstep"
+"""Lockstep participants declare a liveliness token ``<ns>/lockstep/<participant>/<period_ns>``."""
+
+USER_STANDIN_SERVICES = ("user", "eeg")
+"""Services that stand in for the person (what the user sees and attends, the EEG of their brain):
+they may read ``user/attention`` and ``truth/*`` as a person sees the room."""
 
 TRUTH_ENTITIES: tuple[str, ...] = (
     "base",
@@ -73,14 +81,18 @@ class Topic:
     rate_hz: float | None
     """Nominal publishing rate; ``None`` for event-driven topics."""
     publisher: str
-    """The service that publishes it (``*``: every service)."""
+    """The service that publishes it (``*``: every service, each on its own instance or with its
+    name in the message). For a topic with a placeholder, ``owners`` may name one per instance."""
     policy: QueuePolicy
     description: str
     choices: tuple[str, ...] | None = None
     """Allowed values of the placeholder chunk, if the name has one."""
     max_payload_bytes: int = 1 << 20
     evaluation_only: bool = False
-    """Ground truth: for evaluation and tests only, never for control, planning or vision."""
+    """Ground truth: for evaluation and tests only, never for control, planning or vision. A bus
+    refuses to subscribe to it unless its role is ``evaluator`` or ``user_standin``."""
+    owners: tuple[tuple[str, str], ...] = ()
+    """``(placeholder value, service)`` pairs: the one service that publishes each instance."""
     _pattern: re.Pattern[str] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -125,6 +137,13 @@ class Topic:
             return False
         return str(value)
 
+    def owner(self, param: str | None = None) -> str:
+        """The service that publishes this topic (or its instance ``param``)."""
+        for value, service in self.owners:
+            if value == param:
+                return service
+        return self.publisher
+
     def _check_param(self, value: str) -> None:
         if self.choices is not None and value not in self.choices:
             raise KeyError_(
@@ -136,25 +155,55 @@ class Topic:
 
 L, LL = QueuePolicy.LATEST, QueuePolicy.LOSSLESS
 IMAGE_BYTES = 8 << 20
+JOINT_COMMAND_OWNERS: tuple[tuple[str, str], ...] = (
+    ("eyes", "eyes"),
+    ("head", "head"),
+    ("torso", "torso"),
+    ("left_arm", "arm"),
+    ("right_arm", "arm"),
+    ("legs", "walking"),
+)
+"""Which controller owns each ``cmd/joints/{group}`` and its ``motion/status/{limb}``."""
 
 TOPICS: tuple[Topic, ...] = (
     # simulator
-    Topic("sim/clock", Clock, 100.0, "sim", L, "Sim time; every service stamps with it."),
+    Topic(
+        "sim/clock",
+        Clock,
+        200.0,
+        "sim",
+        L,
+        "Sim time, every 5 ms right after the joint states; every service stamps with it and loops on it.",
+    ),
+    Topic(
+        "sim/state",
+        SimState,
+        15.0,
+        "sim",
+        L,
+        "Full kinematic state (qpos) for renderers in other processes, at the camera rate.",
+    ),
     Topic("sim/joint_states", JointState, 200.0, "sim", L, "Measured joint positions, velocities, efforts."),
     Topic("sim/wrench/{hand}", Wrench, 200.0, "sim", L, "External wrench at a wrist F/T sensor.", HANDS),
     Topic(
-        "sim/camera/rgb", RawImage, 15.0, "sim", L, "Head camera colour image (rgb8).", max_payload_bytes=IMAGE_BYTES
+        "sim/camera/rgb",
+        RawImage,
+        15.0,
+        "camera",
+        L,
+        "Head camera colour image (rgb8), rendered from sim/state.",
+        max_payload_bytes=IMAGE_BYTES,
     ),
     Topic(
         "sim/camera/depth",
         RawImage,
         15.0,
-        "sim",
+        "camera",
         L,
         "Head camera metric depth, z along the optical axis.",
         max_payload_bytes=IMAGE_BYTES,
     ),
-    Topic("sim/camera/info", CameraCalibration, 15.0, "sim", L, "Head camera intrinsics."),
+    Topic("sim/camera/info", CameraCalibration, 15.0, "camera", L, "Head camera intrinsics."),
     Topic(
         "sim/tf", FrameTransforms, 50.0, "sim", L, "Robot frame transforms from the joint encoders (no ground truth)."
     ),
@@ -170,7 +219,7 @@ TOPICS: tuple[Topic, ...] = (
         TRUTH_ENTITIES,
         evaluation_only=True,
     ),
-    # commands
+    # commands: each key (each instance of a placeholder) has one owner
     Topic(
         "cmd/joints/{group}",
         JointCommand,
@@ -179,8 +228,17 @@ TOPICS: tuple[Topic, ...] = (
         LL,
         "Joint position targets for one limb group.",
         LIMB_GROUPS,
+        owners=JOINT_COMMAND_OWNERS,
     ),
-    Topic("cmd/base_velocity", BaseVelocity, None, "walking, planner", LL, "Unicycle base command (v, ω)."),
+    Topic(
+        "cmd/base_velocity",
+        BaseVelocity,
+        None,
+        "walking",
+        LL,
+        "Unicycle base command (v, ω) that the sim executes; the walking controller turns the planner's "
+        "planner/base_velocity into it.",
+    ),
     Topic("cmd/grasp", GraspCommand, None, "planner", LL, "Close or open a hand."),
     # BCI
     Topic("bci/eeg", EegChunk, 8.0, "eeg", LL, "Raw EEG chunks, 8 channels at 256 Hz."),
@@ -209,6 +267,14 @@ TOPICS: tuple[Topic, ...] = (
     Topic("vision/detections", Detections, 15.0, "vision", L, "Objects in the current camera frame."),
     Topic("vision/camera_pose", PoseInFrame, 15.0, "vision", L, "Camera pose in the SLAM map."),
     Topic("planner/state", PlannerState, None, "planner", LL, "Task state machine."),
+    Topic(
+        "planner/base_velocity",
+        BaseVelocity,
+        None,
+        "planner",
+        LL,
+        "The planner's velocity request (v, ω); the walking controller executes it step by step.",
+    ),
     Topic("motion/goal/{limb}", MotionGoal, None, "planner", LL, "Motion goal for one limb controller.", LIMB_GROUPS),
     Topic(
         "motion/status/{limb}",
@@ -218,9 +284,18 @@ TOPICS: tuple[Topic, ...] = (
         LL,
         "Progress of the current motion goal.",
         LIMB_GROUPS,
+        owners=JOINT_COMMAND_OWNERS,
     ),
-    # diagnostics
+    # diagnostics and lockstep
     Topic("diag/{service}", ServiceHealth, 1.0, "*", L, "Heartbeat with rejected/dropped counters."),
+    Topic(
+        "lockstep/ack",
+        LockstepAck,
+        None,
+        "*",
+        LL,
+        "A lockstep participant has finished a tick (its name in the message); the sim waits for it.",
+    ),
 )
 
 
@@ -255,6 +330,32 @@ def health_wildcard(namespace: str = DEFAULT_NAMESPACE) -> str:
     return f"{namespace}/{HEALTH_PREFIX}/*"
 
 
+def lockstep_token_key(participant: str, period_ns: int, namespace: str = DEFAULT_NAMESPACE) -> str:
+    """Liveliness token of a lockstep participant: ``<ns>/lockstep/<participant>/<period_ns>``."""
+    check_namespace(namespace)
+    if not _CHUNK.match(participant):
+        raise KeyError_(f"participant name {participant!r} must be lower-case letters, digits, _")
+    if period_ns <= 0:
+        raise KeyError_(f"a lockstep period must be positive, got {period_ns} ns")
+    return f"{namespace}/{LOCKSTEP_PREFIX}/{participant}/{int(period_ns)}"
+
+
+def lockstep_token_wildcard(namespace: str = DEFAULT_NAMESPACE) -> str:
+    check_namespace(namespace)
+    return f"{namespace}/{LOCKSTEP_PREFIX}/*/*"
+
+
+def parse_lockstep_token(key: str, namespace: str = DEFAULT_NAMESPACE) -> tuple[str, int] | None:
+    """``(participant, period_ns)`` of a lockstep token key, or ``None`` if it is not one."""
+    rest = split_namespace(key, namespace)
+    if rest is None:
+        return None
+    chunks = rest.split("/")
+    if len(chunks) != 3 or chunks[0] != LOCKSTEP_PREFIX or not _CHUNK.match(chunks[1]) or not chunks[2].isdigit():
+        return None
+    return chunks[1], int(chunks[2])
+
+
 def split_namespace(key: str, namespace: str) -> str | None:
     """The topic part of ``key`` if it lies in ``namespace``, else ``None``."""
     prefix = namespace + "/"
@@ -272,6 +373,19 @@ def topic_for_key(key: str, namespace: str = DEFAULT_NAMESPACE) -> Topic:
     if len(matches) > 1:  # the registry is built so this cannot happen; a test checks it
         raise KeyError_(f"key {key!r} matches several topics: {[t.name for t in matches]}")
     return matches[0]
+
+
+def evaluation_only_keys(namespace: str = DEFAULT_NAMESPACE) -> list[str]:
+    """Every concrete key of an evaluation-only topic (their placeholders all list their values)."""
+    keys = []
+    for t in TOPICS:
+        if t.evaluation_only:
+            if t.placeholder is None:
+                keys.append(t.key(namespace))
+            else:
+                assert t.choices is not None, f"evaluation-only {t.name} must list its instances"
+                keys += [t.key(namespace, value) for value in t.choices]
+    return keys
 
 
 def model_for_schema_name(schema_name: str) -> type[Message]:

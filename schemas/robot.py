@@ -15,11 +15,40 @@ HANDS: tuple[Hand, ...] = ("left", "right")
 
 
 class Clock(Stamped):
-    """The simulator's clock: ``header.stamp_ns`` *is* sim time. Published at a fixed rate."""
+    """The simulator's clock: ``header.stamp_ns`` *is* sim time. Published every physics period
+    that carries a state (200 Hz), right after that period's joint states, so a service that
+    loops on the clock (``services.ticks``) reads the state of the same instant."""
 
     real_time_factor: Annotated[float, Field(gt=0)] = 1.0
-    """Target pace of sim time against wall time (``--rtf``)."""
+    """Target pace of sim time against wall time (``--rtf``; in lockstep the most it may go)."""
     paused: bool = False
+    lockstep: bool = False
+    """The clock advances only when every registered lockstep participant has answered
+    (``lockstep/ack``) the latest tick on its period: see ``docs/architecture.md#lockstep``."""
+
+
+class SimState(Stamped):
+    """The simulator's full kinematic state, for renderers (``surrogate camera``) in other processes.
+
+    ``qpos`` is MuJoCo's generalised position vector in the simulator's own model order, so it is
+    only meaningful with the same scene: ``scene`` names it (the :class:`sim.scene.SceneConfig`
+    fields, as JSON values) and ``nq`` its length; a renderer builds that scene and refuses a state
+    whose ``nq`` does not match. Mocap bodies (none today) would need their poses here too.
+    """
+
+    scene: dict[str, float | int | str | bool]
+    nq: Annotated[int, Field(ge=0)]
+    qpos: list[float]
+    head_velocity_radps: Annotated[list[float], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
+    """Angular velocity of the camera's optical frame in that frame [rad/s] (motion blur)."""
+    head_linear_velocity_mps: Annotated[list[float], Field(min_length=3, max_length=3)] = [0.0, 0.0, 0.0]
+    """Linear velocity of the camera's optical frame in that frame [m/s] (motion blur)."""
+
+    @model_validator(mode="after")
+    def _check_length(self) -> SimState:
+        if len(self.qpos) != self.nq:
+            raise ValueError(f"nq is {self.nq} but qpos has {len(self.qpos)} values")
+        return self
 
 
 def _check_same_length(owner: str, **columns: list[float] | list[str]) -> None:
@@ -120,5 +149,6 @@ __all__ = [
     "LimbGroup",
     "Message",
     "Odometry",
+    "SimState",
     "Wrench",
 ]

@@ -26,9 +26,40 @@ _PRIORITY = {
     QueuePolicy.LOSSLESS: zenoh.Priority.DATA_HIGH,
     QueuePolicy.LATEST: zenoh.Priority.DATA,
 }
+TICK_TOPICS = ("sim/clock", "lockstep/ack")
+"""Sent at the lowest priority of all data, so a tick never overtakes a sample sent before it on
+the same link, nor a lockstep answer the samples it answers for: Zenoh serves priorities
+strictly, and is FIFO within one (``docs/architecture.md#lockstep``)."""
 LARGE_PAYLOAD_BYTES = 64 * 1024
 RAW_FIFO_CAPACITY = 8192
 """Samples a raw subscription's Rust-side FIFO holds before zenoh's receive thread waits."""
+
+
+def publisher_qos(topic: Topic | None) -> tuple[zenoh.CongestionControl, zenoh.Priority, bool]:
+    """``(congestion control, priority, express)`` for a key of ``topic`` (``None``: raw, lossless).
+
+    ``latest`` keys drop rather than block when a subscriber's queue is full (a stalled subscriber
+    must never slow the publisher: old state is worthless anyway); ``lossless`` keys (commands,
+    intents, EEG, acks) block. Large payloads (images) go at a lower priority without express, so
+    they never delay small state; ticks go last (:data:`TICK_TOPICS`)."""
+    policy = topic.policy if topic is not None else QueuePolicy.LOSSLESS
+    congestion = zenoh.CongestionControl.DROP if policy is QueuePolicy.LATEST else zenoh.CongestionControl.BLOCK
+    large = topic is not None and topic.max_payload_bytes > LARGE_PAYLOAD_BYTES * 16
+    if topic is not None and topic.name in TICK_TOPICS:
+        return congestion, zenoh.Priority.BACKGROUND, True
+    return congestion, zenoh.Priority.DATA_LOW if large else _PRIORITY[policy], not large
+
+
+TX_QUEUE_BATCHES = 16
+"""Batches each data priority's transmit queue holds per link (Zenoh's default is 2). An express
+message takes a batch of its own, so with 2 a burst of a tick's messages (joint states, wrenches,
+transforms, nine truth poses) filled the queue and ``latest`` samples were dropped at the sender;
+16 x 64 KB per priority absorbs a tick's burst (4 MB per link in all)."""
+
+
+def _queue_settings(conf: zenoh.Config) -> None:
+    for priority in ("data_high", "data", "data_low", "background"):
+        conf.insert_json5(f"transport/link/tx/queue/size/{priority}", str(TX_QUEUE_BATCHES))
 
 
 def _client_config(cfg: BusConfig) -> zenoh.Config:
@@ -42,6 +73,7 @@ def _client_config(cfg: BusConfig) -> zenoh.Config:
     if cfg.listen:
         conf.insert_json5("listen/endpoints", json.dumps(list(cfg.listen)))
     conf.insert_json5("scouting/multicast/enabled", "false")
+    _queue_settings(conf)
     return conf
 
 
@@ -49,7 +81,7 @@ class ZenohBus(Bus):
     """A Zenoh session speaking the Surrogate contract."""
 
     def __init__(self, cfg: BusConfig) -> None:
-        super().__init__(cfg.namespace)
+        super().__init__(cfg.namespace, cfg.role)
         self.cfg = cfg
         conf = _client_config(cfg)
         try:
@@ -83,13 +115,9 @@ class ZenohBus(Bus):
             with self._lock:
                 pub = self._publishers.get(key)
                 if pub is None:
-                    policy = topic.policy if topic is not None else QueuePolicy.LOSSLESS
-                    large = topic is not None and topic.max_payload_bytes > LARGE_PAYLOAD_BYTES * 16
+                    congestion, priority, express = publisher_qos(topic)
                     pub = self.session.declare_publisher(
-                        key,
-                        congestion_control=zenoh.CongestionControl.BLOCK,
-                        priority=zenoh.Priority.DATA_LOW if large else _PRIORITY[policy],
-                        express=not large,
+                        key, congestion_control=congestion, priority=priority, express=express
                     )
                     self._publishers[key] = pub
         return pub
@@ -105,6 +133,7 @@ class ZenohBus(Bus):
         for the GIL, which with a direct callback capped the recorder at ~19k samples/s. The
         returned canceller stops delivery; samples already received are delivered before it
         returns."""
+        self.check_raw_expression(key_expr)
         full_expr = f"{self.namespace}/{key_expr}"
         sub = self.session.declare_subscriber(full_expr, zenoh.handlers.FifoChannel(RAW_FIFO_CAPACITY))
         fifo = sub.handler  # still yields what it holds after the subscriber is undeclared
@@ -143,9 +172,19 @@ class ZenohBus(Bus):
         return sub.undeclare
 
     # -- liveliness ------------------------------------------------------------------------
-    def declare_alive(self, service: str) -> Callable[[], None]:
-        token = self.session.liveliness().declare_token(self._health_key(service))
+    def declare_token(self, key: str) -> Callable[[], None]:
+        token = self.session.liveliness().declare_token(key)
         return token.undeclare
+
+    def watch_tokens(self, key_expr: str, callback: Callable[[str, bool], None]) -> Callable[[], None]:
+        def on_sample(sample: zenoh.Sample) -> None:
+            callback(str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT)
+
+        sub = self.session.liveliness().declare_subscriber(key_expr, on_sample, history=True)
+        return sub.undeclare
+
+    def declare_alive(self, service: str) -> Callable[[], None]:
+        return self.declare_token(self._health_key(service))
 
     def alive_services(self, timeout: float = 1.0) -> set[str]:
         replies = self.session.liveliness().get(self._health_wildcard(), timeout=timeout)
@@ -156,11 +195,7 @@ class ZenohBus(Bus):
         return names
 
     def watch_liveliness(self, callback: LivelinessCallback) -> Callable[[], None]:
-        def on_sample(sample: zenoh.Sample) -> None:
-            callback(self._service_of(str(sample.key_expr)), sample.kind == zenoh.SampleKind.PUT)
-
-        sub = self.session.liveliness().declare_subscriber(self._health_wildcard(), on_sample, history=True)
-        return sub.undeclare
+        return self.watch_tokens(self._health_wildcard(), lambda key, alive: callback(self._service_of(key), alive))
 
     # -- query / reply ---------------------------------------------------------------------
     def serve(self, name: str, handler: Callable[[bytes], bytes]) -> Callable[[], None]:
@@ -197,6 +232,7 @@ class ZenohBus(Bus):
         for pub in self._publishers.values():
             pub.undeclare()
         self.session.close()
+        self._close_delivery()
 
 
 def open_bus(cfg: BusConfig | None = None) -> ZenohBus:
@@ -211,6 +247,7 @@ def run_router(listen: list[str], config_file: Path | None, stop: threading.Even
     except zenoh.ZError as exc:
         raise BusError(f"router config {config_file} is not valid: {exc}") from exc
     conf.insert_json5("mode", '"router"')
+    _queue_settings(conf)
     if listen:
         conf.insert_json5("listen/endpoints", json.dumps(listen))
     conf.insert_json5("scouting/multicast/enabled", "false")

@@ -10,12 +10,13 @@ from __future__ import annotations
 import abc
 import threading
 from collections.abc import Callable
-from typing import Generic, TypeVar
+from typing import TYPE_CHECKING, Generic, TypeVar
 
 from schemas.base import Header, Message
 from schemas.registry import (
     DEFAULT_NAMESPACE,
     Topic,
+    evaluation_only_keys,
     health_key,
     health_wildcard,
     service_key,
@@ -23,7 +24,12 @@ from schemas.registry import (
     topic,
 )
 from services.codec import encode
+from services.delivery import Delivery
+from services.key_match import key_matches
 from services.subscription import Received, Subscription
+
+if TYPE_CHECKING:
+    from services.clock import SimClock
 
 M = TypeVar("M", bound=Message)
 
@@ -57,12 +63,52 @@ class Publisher(Generic[M]):
         self.published += 1
 
 
-class Bus(abc.ABC):
-    """A connection to the Surrogate bus in one namespace."""
+ROLES = ("service", "evaluator", "user_standin")
+EVALUATION_ROLES = ("evaluator", "user_standin")
 
-    def __init__(self, namespace: str = DEFAULT_NAMESPACE) -> None:
+
+class EvaluationOnlyError(PermissionError):
+    """A subscription to a ground-truth key (``truth/*``, ``user/attention``) by a session that is
+    neither an evaluator nor the user's stand-in."""
+
+
+class Bus(abc.ABC):
+    """A connection to the Surrogate bus in one namespace.
+
+    ``role`` says what the session may read (``services.config.BusRole``): a ``service`` cannot
+    subscribe to evaluation-only keys. Received samples reach subscriptions through one
+    :class:`services.delivery.Delivery` per bus (a thread of its own when ``threaded_delivery``).
+    """
+
+    def __init__(
+        self, namespace: str = DEFAULT_NAMESPACE, role: str = "service", threaded_delivery: bool = True
+    ) -> None:
+        if role not in ROLES:
+            raise ValueError(f"unknown bus role {role!r}; choose one of {list(ROLES)}")
         self.namespace = namespace
+        self.role = role
         self._subscriptions: list[Subscription[Message]] = []
+        self._delivery = Delivery(f"delivery {namespace}", threaded=threaded_delivery)
+        self._clock: SimClock | None = None
+        self._clock_lock = threading.Lock()
+
+    def _check_may_read(self, what: str, keys: list[str]) -> None:
+        if keys and self.role not in EVALUATION_ROLES:
+            raise EvaluationOnlyError(
+                f"{what} reads ground truth ({', '.join(keys[:3])}{', ...' if len(keys) > 3 else ''}), which is for "
+                f"evaluation only; this session's role is {self.role!r}. Control, planning and vision must not "
+                "read it: an experiment or tool opens its bus with role 'evaluator', the simulated user with "
+                "'user_standin' (BusConfig.role, service_main(..., role=...))"
+            )
+
+    def sim_clock(self) -> SimClock:
+        """The one :class:`services.clock.SimClock` of this bus (sim time from ``sim/clock``)."""
+        with self._clock_lock:
+            if self._clock is None:
+                from services.clock import SimClock
+
+                self._clock = SimClock(self)
+            return self._clock
 
     # -- typed API -------------------------------------------------------------------------
     def publisher(self, name: str, param: str | None = None) -> Publisher[Message]:
@@ -82,8 +128,17 @@ class Bus(abc.ABC):
         every instance (``cmd/joints/*``); each :class:`Received` says which in ``param``."""
         t = topic(name)
         key_expr = t.wildcard(self.namespace) if (t.placeholder and param is None) else t.key(self.namespace, param)
+        if t.evaluation_only:
+            self._check_may_read(f"a subscription to {key_expr}", [key_expr])
         sub: Subscription[Message] = Subscription(key_expr, self.namespace, t.policy, depth, callback)
-        sub.set_closer(self._attach(key_expr, sub.feed))
+        delivery = self._delivery
+        detach = self._attach(key_expr, lambda key, payload: delivery.put(sub, key, payload))
+
+        def close() -> None:
+            detach()
+            delivery.forget(sub)
+
+        sub.set_closer(close)
         self._subscriptions.append(sub)
         return sub
 
@@ -102,8 +157,17 @@ class Bus(abc.ABC):
     # -- raw API (recorder, replay, echo) -----------------------------------------------------
     def subscribe_raw(self, key_expr: str, callback: RawCallback) -> Callable[[], None]:
         """Every sample under ``key_expr`` (``**`` is relative to the namespace), undecoded.
-        Returns a function that cancels the subscription."""
+        Returns a function that cancels the subscription. Refused for a ``service`` whose
+        expression matches an evaluation-only key (the recorder is an evaluator)."""
+        self.check_raw_expression(key_expr)
         return self._attach(f"{self.namespace}/{key_expr}", callback)
+
+    def check_raw_expression(self, key_expr: str) -> None:
+        """Raise :class:`EvaluationOnlyError` if this session may not read ``key_expr``."""
+        full = f"{self.namespace}/{key_expr}"
+        self._check_may_read(
+            f"a raw subscription to {full}", [k for k in evaluation_only_keys(self.namespace) if key_matches(full, k)]
+        )
 
     @abc.abstractmethod
     def put_raw(self, key: str, payload: bytes, topic: Topic | None = None) -> None:
@@ -117,6 +181,14 @@ class Bus(abc.ABC):
         return split_namespace(key, self.namespace)
 
     # -- liveliness ------------------------------------------------------------------------
+    @abc.abstractmethod
+    def declare_token(self, key: str) -> Callable[[], None]:
+        """Declare a liveliness token on a fully qualified key; returns its undeclarer."""
+
+    @abc.abstractmethod
+    def watch_tokens(self, key_expr: str, callback: Callable[[str, bool], None]) -> Callable[[], None]:
+        """Call ``callback(key, alive)`` as tokens under ``key_expr`` come and go (present ones first)."""
+
     @abc.abstractmethod
     def declare_alive(self, service: str) -> Callable[[], None]:
         """Declare the liveliness token ``<ns>/health/<service>``; returns its undeclarer."""
@@ -139,7 +211,13 @@ class Bus(abc.ABC):
         """Ask ``<ns>/srv/<name>``; raises ``TimeoutError`` if nobody answers in time."""
 
     @abc.abstractmethod
-    def close(self) -> None: ...
+    def close(self) -> None:
+        """Implementations end with :meth:`_close_delivery`."""
+
+    def _close_delivery(self) -> None:
+        if self._clock is not None:
+            self._clock.close()
+        self._delivery.close()
 
     def __enter__(self) -> Bus:
         return self

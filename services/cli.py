@@ -22,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("services.demo", "the README's main job"),
     # simulation
     "sim": ("services.sim.main", "the MuJoCo simulator service (and `sim snapshot`)"),
+    "camera": ("services.camera.main", "render the RGB-D head camera from the sim's state"),
     # BCI
     "eeg": ("services.eeg.main", "synthesise 8-channel EEG from what the user attends"),
     "ssvep": ("services.ssvep.main", "decode SSVEP from EEG into intents"),

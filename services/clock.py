@@ -7,20 +7,33 @@ real time and results do not depend on machine speed.
 from __future__ import annotations
 
 import threading
+import time
+from collections.abc import Callable
 
 from schemas.base import Message
 from schemas.robot import Clock
 from services.bus_api import Bus
 from services.subscription import Received
 
+TickListener = Callable[[int, bool], None]
+"""``(stamp_ns, lockstep)`` for every clock message, on the bus's delivery thread, in arrival order."""
+
 
 class SimClock:
-    """The latest sim time published on ``sim/clock`` (also fed by a replayed recording)."""
+    """The latest sim time published on ``sim/clock`` (also fed by a replayed recording).
+
+    One per bus (:meth:`services.bus_api.Bus.sim_clock`). Listeners (the loops of
+    :mod:`services.ticks`) hear every clock message after every sample that arrived before it.
+    """
 
     def __init__(self, bus: Bus) -> None:
         self._cond = threading.Condition()
         self._now_ns: int | None = None
         self.real_time_factor = 1.0
+        self.lockstep = False
+        self.last_wall_s: float | None = None
+        """``time.monotonic()`` of the newest clock message."""
+        self._listeners: list[TickListener] = []
         self._sub = bus.subscribe("sim/clock", callback=self._on_clock)
 
     def _on_clock(self, item: Received[Message]) -> None:
@@ -30,7 +43,24 @@ class SimClock:
             # a replay restarting (--loop) moves time backwards: follow it
             self._now_ns = msg.header.stamp_ns
             self.real_time_factor = msg.real_time_factor
+            self.lockstep = msg.lockstep
+            self.last_wall_s = time.monotonic()
             self._cond.notify_all()
+            listeners = list(self._listeners)
+        for listener in listeners:
+            listener(msg.header.stamp_ns, msg.lockstep)
+
+    def add_listener(self, listener: TickListener) -> Callable[[], None]:
+        """Hear every clock message from now on; returns the remover."""
+        with self._cond:
+            self._listeners.append(listener)
+
+        def remove() -> None:
+            with self._cond:
+                if listener in self._listeners:
+                    self._listeners.remove(listener)
+
+        return remove
 
     @property
     def started(self) -> bool:

@@ -16,6 +16,10 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from schemas.registry import DEFAULT_NAMESPACE, check_namespace
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
+BusRole = Literal["service", "evaluator", "user_standin"]
+"""What a session may read: ``service`` (control, planning, vision, ...) never subscribes to
+evaluation-only keys (``truth/*``, ``user/attention``); ``evaluator`` (experiments, the recorder,
+introspection tools) and ``user_standin`` (the simulated user and its EEG) may."""
 
 
 class BusConfig(BaseModel):
@@ -29,6 +33,7 @@ class BusConfig(BaseModel):
     mode: Literal["client", "peer"] = "client"
     config_file: Path | None = None
     wait_for_router_s: float = Field(default=5.0, ge=0)
+    role: BusRole = "service"
 
     @field_validator("namespace")
     @classmethod
@@ -57,7 +62,7 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--zenoh-config", type=Path, help="a Zenoh JSON5 config file to start from")
 
 
-def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
+def bus_config_from_args(args: argparse.Namespace, role: BusRole = "service") -> BusConfig:
     env_connect = os.environ.get("SURROGATE_CONNECT")
     connect = args.connect or (env_connect.split(",") if env_connect else [DEFAULT_ROUTER])
     return BusConfig(
@@ -65,4 +70,5 @@ def bus_config_from_args(args: argparse.Namespace) -> BusConfig:
         listen=tuple(args.listen or ()),
         namespace=args.namespace or os.environ.get("SURROGATE_NAMESPACE", DEFAULT_NAMESPACE),
         config_file=args.zenoh_config,
+        role=role,
     )

@@ -13,22 +13,7 @@ from collections.abc import Callable
 
 from schemas.registry import DEFAULT_NAMESPACE, Topic
 from services.bus_api import Bus, LivelinessCallback, RawCallback
-
-
-def key_matches(key_expr: str, key: str) -> bool:
-    """Zenoh key-expression matching: ``*`` is one chunk, ``**`` is any number of chunks."""
-    pattern, chunks = key_expr.split("/"), key.split("/")
-
-    def match(i: int, j: int) -> bool:
-        if i == len(pattern):
-            return j == len(chunks)
-        if pattern[i] == "**":
-            return any(match(i + 1, k) for k in range(j, len(chunks) + 1))
-        if j == len(chunks):
-            return False
-        return (pattern[i] == "*" or pattern[i] == chunks[j]) and match(i + 1, j + 1)
-
-    return match(0, 0)
+from services.key_match import key_matches
 
 
 class MemoryNetwork:
@@ -105,8 +90,17 @@ class MemoryNetwork:
 
 
 class MemoryBus(Bus):
-    def __init__(self, network: MemoryNetwork | None = None, namespace: str = DEFAULT_NAMESPACE) -> None:
-        super().__init__(namespace)
+    """Delivers in the publishing thread unless ``threaded_delivery`` (then as the Zenoh bus does:
+    one delivery thread, in arrival order)."""
+
+    def __init__(
+        self,
+        network: MemoryNetwork | None = None,
+        namespace: str = DEFAULT_NAMESPACE,
+        role: str = "service",
+        threaded_delivery: bool = False,
+    ) -> None:
+        super().__init__(namespace, role, threaded_delivery)
         self.network = network or MemoryNetwork()
         self._cancellers: list[Callable[[], None]] = []
 
@@ -118,8 +112,7 @@ class MemoryBus(Bus):
         self._cancellers.append(cancel)
         return cancel
 
-    def declare_alive(self, service: str) -> Callable[[], None]:
-        key = self._health_key(service)
+    def declare_token(self, key: str) -> Callable[[], None]:
         self.network.set_token(key, True)
         done = threading.Event()
 
@@ -130,6 +123,18 @@ class MemoryBus(Bus):
 
         self._cancellers.append(undeclare)
         return undeclare
+
+    def declare_alive(self, service: str) -> Callable[[], None]:
+        return self.declare_token(self._health_key(service))
+
+    def watch_tokens(self, key_expr: str, callback: Callable[[str, bool], None]) -> Callable[[], None]:
+        def on_token(key: str, alive: bool) -> None:
+            if key_matches(key_expr, key):
+                callback(key, alive)
+
+        cancel = self.network.watch(on_token)
+        self._cancellers.append(cancel)
+        return cancel
 
     def alive_services(self, timeout: float = 1.0) -> set[str]:
         prefix = self._health_key("x")[:-1]
@@ -156,3 +161,4 @@ class MemoryBus(Bus):
         for cancel in reversed(self._cancellers):
             cancel()
         self._cancellers.clear()
+        self._close_delivery()

@@ -26,7 +26,7 @@ from pydantic import BaseModel, ValidationError
 
 from schemas.health import ServiceHealth
 from services.bus_api import Bus, BusError
-from services.config import add_bus_arguments, bus_config_from_args
+from services.config import BusRole, add_bus_arguments, bus_config_from_args
 from services.logs import setup_logging
 
 C = TypeVar("C", bound=BaseModel)
@@ -120,8 +120,11 @@ def service_main(
     argv: list[str] | None = None,
     description: str | None = None,
     extra_arguments: Callable[[argparse.ArgumentParser], None] | None = None,
+    role: BusRole = "service",
 ) -> int:
-    """Parse flags, open the Zenoh bus, declare liveliness, beat, run until stopped."""
+    """Parse flags, open the Zenoh bus (as ``role``: see :class:`services.config.BusConfig`),
+    declare liveliness, beat, run until stopped. Loops on sim time use :func:`services.ticks.ticks`
+    and the bus's one clock (``bus.sim_clock()``)."""
     parser = argparse.ArgumentParser(
         prog=f"surrogate {name}", description=description, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -141,15 +144,13 @@ def service_main(
     stop = threading.Event()
     install_stop_signals(stop)
     try:
-        bus = open_bus(bus_config_from_args(args))
+        bus = open_bus(bus_config_from_args(args, role))
     except BusError as exc:
         log.error("%s", exc)
         return 2
     with bus:
         undeclare = bus.declare_alive(name)
-        from services.clock import SimClock
-
-        clock = SimClock(bus)
+        clock = bus.sim_clock()
         heartbeat = Heartbeat(bus, name, clock.now_ns).start()
         log.info("%s up (pid %d, %s)", name, os.getpid(), bus.cfg.describe())
         try:
@@ -157,6 +158,5 @@ def service_main(
         finally:
             heartbeat.stop()
             undeclare()
-            clock.close()
             log.info("%s stopped", name)
     return 0

@@ -17,9 +17,9 @@ from pydantic import BaseModel, Field
 from schemas.base import Message
 from schemas.bci import Attention, Intent, StimulusSet
 from services.bus_api import Bus
-from services.clock import SimClock
 from services.runtime import service_main
 from services.subscription import Received
+from services.ticks import ticks
 
 
 class StandinConfig(BaseModel):
@@ -27,7 +27,6 @@ class StandinConfig(BaseModel):
 
 
 def run_ssvep(bus: Bus, cfg: StandinConfig, stop: threading.Event) -> None:
-    clock = SimClock(bus)
     pub = bus.publisher("bci/intent")
     offers: dict[int, StimulusSet] = {}
     state: dict[str, object] = {"attending": "", "due_ns": None, "set_id": 0}
@@ -46,10 +45,10 @@ def run_ssvep(bus: Bus, cfg: StandinConfig, stop: threading.Event) -> None:
                 state["due_ns"] = msg.header.stamp_ns + int(cfg.delay_s * 1e9) if msg.stimulus_id else None
 
     subs = [bus.subscribe("ui/stimuli", callback=on_stimuli), bus.subscribe("user/attention", callback=on_attention)]
-    while not stop.wait(0.005):
+    for tick in ticks(bus, 0.01, stop, participant="ssvep"):
         with lock:
             due, sid, set_id = state["due_ns"], str(state["attending"]), int(state["set_id"])  # type: ignore[call-overload]
-            if due is None or clock.now_ns() < int(due):  # type: ignore[call-overload]
+            if due is None or tick.stamp_ns < int(due):  # type: ignore[call-overload]
                 continue
             state["due_ns"] = None
         offer = offers.get(set_id)
@@ -57,7 +56,7 @@ def run_ssvep(bus: Bus, cfg: StandinConfig, stop: threading.Event) -> None:
         if stimulus is not None:
             pub.publish(
                 Intent(
-                    header=pub.header(clock.now_ns()),
+                    header=pub.header(tick.stamp_ns),
                     set_id=set_id,
                     stimulus_id=sid,
                     frequency_hz=stimulus.frequency_hz,
@@ -69,13 +68,14 @@ def run_ssvep(bus: Bus, cfg: StandinConfig, stop: threading.Event) -> None:
             )
     for sub in subs:
         sub.close()
-    clock.close()
 
 
 def run_eeg(bus: Bus, cfg: StandinConfig, stop: threading.Event) -> None:
-    stop.wait()
+    for _ in ticks(bus, 0.01, stop, participant="eeg"):  # a lockstep participant with nothing to say
+        pass
 
 
 if __name__ == "__main__":
     role, rest = sys.argv[1], sys.argv[2:]
-    sys.exit(service_main(role, StandinConfig, run_ssvep if role == "ssvep" else run_eeg, rest))
+    # an oracle reads user/attention: ground truth, so it runs as the user's stand-in
+    sys.exit(service_main(role, StandinConfig, run_ssvep if role == "ssvep" else run_eeg, rest, role="user_standin"))

@@ -52,7 +52,7 @@ def router() -> Iterator[BusConfig]:
     )
     try:
         wait_for_port(port)
-        yield BusConfig(connect=(endpoint,))
+        yield BusConfig(connect=(endpoint,), role="evaluator")  # tests read ground truth to check the stack
     finally:
         proc.terminate()
         try:

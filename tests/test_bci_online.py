@@ -42,8 +42,8 @@ def test_session_with_an_oracle_decoder_measures_its_delay(tmp_path: Path) -> No
         seed=3,
         log_dir=str(tmp_path / "logs"),
         warmup_s=0.0,
-        eeg_command=(standin, "eeg"),
-        ssvep_command=(standin, "ssvep", "--delay-s", "1.2"),
+        eeg_command=("python", standin, "eeg"),
+        ssvep_command=("python", standin, "ssvep", "--delay-s", "1.2"),
     )
     figures = run_online(cfg)
     assert figures["n_commands"] == 3

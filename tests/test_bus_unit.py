@@ -154,7 +154,7 @@ def test_a_failing_callback_does_not_stop_the_subscription(caplog: pytest.LogCap
 
 def test_memory_bus_pub_sub_across_buses_with_placeholders() -> None:
     network = MemoryNetwork()
-    a, b = MemoryBus(network), MemoryBus(network)
+    a, b = MemoryBus(network), MemoryBus(network, role="evaluator")  # b's raw ** would see truth/*
     sub = b.subscribe("cmd/joints/{group}")
     other_ns = MemoryBus(network, namespace="robot2").subscribe("cmd/joints/{group}")
     pub = a.publisher("cmd/joints/{group}", "head")

@@ -40,7 +40,8 @@ def test_typed_and_raw_pub_sub_across_sessions(router: BusConfig) -> None:
             message = JointState(header=joints.header(i), name=["a"], position=[float(i)])
             joints.publish(message)
             sent.append((joints.key, message.model_dump_json().encode()))
-        assert wait_for(lambda: typed.received == 200 and len(raw) == 200)
+            time.sleep(0.001)  # a 1 kHz stream: latest keys drop, by design, when a burst outruns the link
+        assert wait_for(lambda: typed.received == 200 and len(raw) == 200), (typed.received, len(raw))
         items = typed.drain()
         assert [r.message.header.seq for r in items] == list(range(200))  # type: ignore[attr-defined]
         assert {r.param for r in items} == {"head"} and {r.key for r in items} == {
@@ -51,9 +52,11 @@ def test_typed_and_raw_pub_sub_across_sessions(router: BusConfig) -> None:
         a.put_raw(key_for("sim/joint_states"), b"after cancel")
         time.sleep(0.2)
         assert len(raw) == 200
-        # a bad sample is counted on the receiving side, not fatal
+        # a bad sample is counted on the receiving side when it is consumed (decoded), not fatal
         a.put_raw(key_for("cmd/joints/{group}", param="head"), b"{broken")
-        assert wait_for(lambda: b.counters()[0] == {key_for("cmd/joints/{group}", param="head"): 1})
+        assert wait_for(lambda: typed.received == 201)
+        assert b.counters()[0] == {} and typed.drain() == []
+        assert b.counters()[0] == {key_for("cmd/joints/{group}", param="head"): 1}
 
 
 def test_liveliness_appears_and_disappears(router: BusConfig) -> None:

@@ -34,7 +34,7 @@ def attend(bus: MemoryBus, stimulus: str, stamp_ns: int) -> None:
 
 def test_chunks_follow_sim_time_and_are_contiguous() -> None:
     network = MemoryNetwork()
-    bus, probe = MemoryBus(network), MemoryBus(network)
+    bus, probe = MemoryBus(network, role="user_standin"), MemoryBus(network)
     chunks = probe.subscribe("bci/eeg")
     clock = ManualClock(START_NS)
     service = EegService(bus, EegConfig(subject_seed=3), clock)  # type: ignore[arg-type]
@@ -58,7 +58,7 @@ def test_chunks_follow_sim_time_and_are_contiguous() -> None:
 
 def test_attention_on_the_bus_becomes_an_intent() -> None:
     network = MemoryNetwork()
-    eeg_bus, ssvep_bus, probe = MemoryBus(network), MemoryBus(network), MemoryBus(network)
+    eeg_bus, ssvep_bus, probe = MemoryBus(network, role="user_standin"), MemoryBus(network), MemoryBus(network)
     intents, scores = probe.subscribe("bci/intent"), probe.subscribe("bci/scores", depth=10_000)
     clock = ManualClock(START_NS)
     eeg = EegService(eeg_bus, EegConfig(subject_seed=4, session_seed=1), clock)  # type: ignore[arg-type]

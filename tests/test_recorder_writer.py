@@ -188,7 +188,7 @@ def test_metadata_pairs_files_and_registry_version(tmp_path: Path) -> None:
 
 
 def test_run_records_the_bus_and_declares_liveliness_after_subscribing(tmp_path: Path) -> None:
-    bus = MemoryBus()
+    bus = MemoryBus(role="evaluator")  # the recorder records ground truth too
     subscribed_when_alive: list[bool] = []
 
     def on_token(service: str, alive: bool) -> None:

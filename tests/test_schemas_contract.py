@@ -24,6 +24,7 @@ from schemas.foxglove import (
     RawImage,
 )
 from schemas.health import ServiceHealth
+from schemas.lockstep import LockstepAck
 from schemas.planner import MotionGoal, MotionStatus, PlannerState
 from schemas.registry import TOPICS, topic_for_key
 from schemas.robot import (
@@ -34,6 +35,7 @@ from schemas.robot import (
     JointCommand,
     JointState,
     Odometry,
+    SimState,
     Wrench,
 )
 from schemas.vision import Detection, Detections
@@ -44,7 +46,9 @@ STAMP = {"header": H, "timestamp": Time.from_ns(H.stamp_ns), "frame_id": H.frame
 POSE = Pose(position=Vector3(x=0.5, y=-0.1, z=1.2), orientation=Quaternion(x=0.0, y=0.0, z=0.7071, w=0.7071))
 
 SAMPLES: dict[type[Message], Message] = {
-    Clock: Clock(header=H, real_time_factor=0.5),
+    Clock: Clock(header=H, real_time_factor=0.5, lockstep=True),
+    SimState: SimState(header=H, scene={"base_mode": "free", "robot_x": 0.5}, nq=3, qpos=[0.0, 0.25, -1.0]),
+    LockstepAck: LockstepAck(header=H, participant="head", period_ns=5_000_000),
     JointState: JointState(header=H, name=["neck_pitch", "neck_roll"], position=[0.1, -0.2], velocity=[0.0, 0.5]),
     JointCommand: JointCommand(header=H, group="head", name=["neck_pitch"], position=[0.3]),
     BaseVelocity: BaseVelocity(header=H, linear_mps=0.2, angular_radps=-0.1),

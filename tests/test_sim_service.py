@@ -13,7 +13,7 @@ from conftest import REPO, surrogate_command
 
 from schemas.foxglove import CameraCalibration, PoseInFrame, RawImage
 from schemas.registry import key_for
-from schemas.robot import Clock, JointCommand, JointState, Wrench
+from schemas.robot import Clock, JointCommand, JointState, SimState, Wrench
 from services.bus import open_bus
 from services.config import BusConfig
 
@@ -29,6 +29,12 @@ def wait_for(predicate, timeout_s: float, what: str) -> None:  # type: ignore[no
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
 
 
+def rgb_stamps_are_states(latest: dict[str, object]) -> bool:
+    """Every frame is stamped with the sim time of the state it was rendered from (5 Hz grid)."""
+    rgb = latest["rgb"]
+    return isinstance(rgb, RawImage) and (rgb.timestamp.to_ns() % 200_000_000) < 5_000_000
+
+
 def test_sim_process_publishes_the_contract_and_survives_bad_commands(
     router: BusConfig, bus_env: dict[str, str]
 ) -> None:
@@ -38,6 +44,11 @@ def test_sim_process_publishes_the_contract_and_survives_bad_commands(
         env={**bus_env, "SURROGATE_LOG": "WARNING"},
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
+    )
+    camera = subprocess.Popen(  # renders sim/state; it builds the planar scene the state names
+        surrogate_command("camera", "--rate-hz", "5"),
+        cwd=REPO,
+        env={**bus_env, "SURROGATE_LOG": "WARNING"},
     )
     try:
         with open_bus(router) as bus:
@@ -60,6 +71,7 @@ def test_sim_process_publishes_the_contract_and_survives_bad_commands(
                 bus.subscribe("sim/camera/info", callback=keep("info")),
                 bus.subscribe("truth/{entity}", "marker", callback=keep("truth")),
                 bus.subscribe("sim/tf", callback=keep("tf")),
+                bus.subscribe("sim/state", callback=keep("state")),
             ]
             wait_for(
                 lambda: all(counts[k] > 0 for k in ("rgb", "depth", "info", "joints", "wrench", "truth", "tf")),
@@ -67,6 +79,9 @@ def test_sim_process_publishes_the_contract_and_survives_bad_commands(
                 "the first camera frame and states",
             )
             assert isinstance(latest["clock"], Clock)
+            state = latest["state"]
+            assert isinstance(state, SimState) and state.scene["base_mode"] == "planar" and len(state.qpos) == state.nq
+            assert rgb_stamps_are_states(latest)
             assert isinstance(latest["wrench"], Wrench)
             assert isinstance(latest["truth"], PoseInFrame) and latest["truth"].frame_id == "world"
             rgb, depth, info = latest["rgb"], latest["depth"], latest["info"]
@@ -82,6 +97,7 @@ def test_sim_process_publishes_the_contract_and_survives_bad_commands(
             sim_elapsed = (latest["clock"].header.stamp_ns - clock0) * 1e-9  # type: ignore[attr-defined]
             rate = (counts["joints"] - joints0) / sim_elapsed
             assert 150 <= rate <= 230, f"joint states at {rate:.0f} Hz of sim time"
+            assert latest["clock"].header.stamp_ns % 5_000_000 == 0  # type: ignore[attr-defined]  # a tick every 5 ms
 
             head = bus.publisher("cmd/joints/{group}", "head")
             bad_key = key_for("cmd/joints/{group}", bus.namespace, "head")
@@ -106,6 +122,8 @@ def test_sim_process_publishes_the_contract_and_survives_bad_commands(
             for sub in subs:
                 sub.close()
     finally:
+        camera.terminate()
+        camera.wait(timeout=10)
         proc.terminate()
         try:
             out, _ = proc.communicate(timeout=10)

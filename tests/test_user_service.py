@@ -39,7 +39,7 @@ class Harness:
         path.write_text(SCENARIO)
         self.cfg = UserConfig(scenario=str(path), gaze_jitter_s=0.0, **overrides)  # type: ignore[arg-type]
         self.network = MemoryNetwork()
-        self.bus = MemoryBus(self.network)
+        self.bus = MemoryBus(self.network, role="evaluator")  # the test reads user/attention
         self.attention: list[Attention] = []
         self.bus.subscribe("user/attention", callback=lambda r: self.attention.append(r.message))  # type: ignore[arg-type]
         self.user_bus = MemoryBus(self.network)

@@ -25,6 +25,7 @@ from services.eeg.subject import SubjectModel
 from services.eeg.synthesizer import EegSynthesizer
 from services.runtime import service_main
 from services.subscription import Received
+from services.ticks import ticks
 
 log = logging.getLogger("surrogate.eeg")
 
@@ -40,6 +41,9 @@ class EegConfig(BaseModel):
     artefacts: bool = Field(True, description="blinks and EMG bursts")
     line_noise: bool = Field(True, description="50 Hz mains pick-up")
     alpha: bool = Field(True, description="alpha rhythm")
+    loop_period_s: float = Field(
+        0.01, gt=0, le=0.125, description="how often the loop checks for due chunks [s of sim time]"
+    )
 
     @field_validator("preset")
     @classmethod
@@ -96,11 +100,13 @@ class EegService:
         stimulus_id, at_s = msg.stimulus_id or None, msg.header.stamp_ns * 1e-9
         self._schedule(lambda synth: synth.attend(stimulus_id, at_s))
 
-    def step(self) -> int:
-        """Publish every chunk whose last sample is due by the current sim time; returns how many."""
-        if not self.clock.started:
-            return 0
-        now_ns = self.clock.now_ns()
+    def step(self, now_ns: int | None = None) -> int:
+        """Publish every chunk whose last sample is due by ``now_ns`` (default: the clock's time);
+        returns how many."""
+        if now_ns is None:
+            if not self.clock.started:
+                return 0
+            now_ns = self.clock.now_ns()
         with self._lock:
             if self._synth is None:
                 self._start_ns = now_ns
@@ -139,20 +145,13 @@ class EegService:
             published += 1
         return published
 
-    def next_chunk_due_ns(self) -> int | None:
-        if self._synth is None or self._start_ns is None:
-            return None
-        last = self._synth.next_sample + self.cfg.chunk_samples
-        return self._start_ns + round(last * 1e9 / self._synth.sample_rate_hz)
-
     def close(self) -> None:
         for sub in self._subs:
             sub.close()
 
 
 def run(bus: Bus, cfg: EegConfig, stop: threading.Event) -> None:
-    clock = SimClock(bus)
-    service = EegService(bus, cfg, clock)
+    service = EegService(bus, cfg, bus.sim_clock())
     log.info(
         "subject %d (%s preset, %.1f dB), session %d",
         cfg.subject_seed,
@@ -161,20 +160,14 @@ def run(bus: Bus, cfg: EegConfig, stop: threading.Event) -> None:
         cfg.session_seed,
     )
     try:
-        while not stop.is_set():
-            if not clock.wait_started(timeout=0.1):
-                continue
-            service.step()
-            due = service.next_chunk_due_ns()
-            if due is not None:
-                clock.wait_until_ns(due, timeout=0.05)
+        for tick in ticks(bus, cfg.loop_period_s, stop, participant="eeg"):
+            service.step(tick.stamp_ns)
     finally:
         service.close()
-        clock.close()
 
 
 def main(argv: list[str] | None = None) -> int:
-    return service_main("eeg", EegConfig, run, argv, description=__doc__)
+    return service_main("eeg", EegConfig, run, argv, description=__doc__, role="user_standin")
 
 
 if __name__ == "__main__":

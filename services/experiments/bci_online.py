@@ -1,11 +1,16 @@
-"""The online BCI evaluation: a scripted session in the running stack, measured on sim time.
+"""The online BCI evaluation: a scripted session in the running stack, scored from its recording.
 
-``run_online(args) -> dict`` starts the BCI stack as separate OS processes (router, clock
-source, ui, eeg, ssvep, and the simulated user following ``--scenario``), or connects to a running
-stack (``connect``), listens to ``user/attention`` (ground truth) and ``bci/intent``, and returns
-the figures of :mod:`services.experiments.bci_online_metrics`: ``recognised_within_2_5s``,
-``false_activations_per_min``, ``wrong_command_rate``, counts and the median delay from gaze
-arrival to intent. ``surrogate experiment bci`` puts them under ``"online"``; standalone::
+``run_online(args) -> dict`` runs the BCI stack on the experiment harness
+(:mod:`services.experiments.harness`): router, recorder, ui, eeg, ssvep and the simulated user
+following ``--scenario``, every one its own OS process, with the clock source as the lockstep
+master (each tick waits for ui, user, eeg and ssvep to answer it, so the session is the same on
+a loaded machine). When the user has finished its script the stack stops and the session is
+scored from the recording (``user/attention`` is the ground truth, ``bci/intent`` what the
+decoder said): ``recognised_within_2_5s``, ``false_activations_per_min``, ``wrong_command_rate``,
+counts and the median delay from gaze arrival to intent
+(:mod:`services.experiments.bci_online_metrics`). ``rescore=PATH`` scores a recording again
+without running anything. ``surrogate experiment bci`` puts the figures under ``"online"``;
+standalone::
 
     python -m services.experiments.bci_online --rtf 1 --json benchmarks/results/bci_online.json
 """
@@ -15,37 +20,28 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import os
-import signal
-import socket
 import statistics
 import subprocess
 import sys
 import tempfile
-import threading
-import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from schemas.base import Message
-from schemas.bci import Attention, Intent, SsvepScores
-from schemas.robot import Clock
-from services.bus_api import Bus
-from services.config import BusConfig
+from schemas.bci import Attention, Intent
 from services.experiments.bci_online_metrics import AttentionEvent, IntentEvent, figures_of, score_session
+from services.experiments.harness import REPO, RunContext, RunSpec, read_recording, run_stack, service
 from services.experiments.seeds import parse_seeds
 from services.ssvep.online import CALIBRATED_DECODERS, HYBRID_DECODERS, OnlineDecoderConfig, calibration_method
-from services.subscription import Received
 from services.user.script import expected_duration_s, load_script
 
 log = logging.getLogger("surrogate.experiment.bci_online")
-REPO_ROOT = Path(__file__).resolve().parents[2]
-STACK_SERVICES = ("ui", "eeg", "ssvep", "user")
-DEFAULT_EEG = ("-m", "services.cli", "eeg")
+REPO_ROOT = REPO
+PARTICIPANTS = ("ui", "eeg", "ssvep", "user")
+"""Lockstep participants of the BCI stack (the clock source waits for each of them every tick)."""
+DEFAULT_EEG = ("surrogate", "eeg")
 
 
 class OnlineConfig(BaseModel):
@@ -65,14 +61,16 @@ class OnlineConfig(BaseModel):
         pattern=r"^[0-9,\- ]*$",
         description="several subject seeds (e.g. '1000-1002'): one session each, figures pooled; overrides seed",
     )
-    rtf: float = Field(default=1.0, gt=0, description="sim seconds per wall second of the clock source")
-    connect: str = Field(default="", description="router endpoint of a running stack: start nothing, only measure")
-    duration_s: float = Field(
-        default=0.0, ge=0, description="with connect: sim seconds to measure (0: until the user exits)"
+    rtf: float = Field(
+        default=1.0,
+        ge=0,
+        description="the most sim seconds per wall second of the lockstep clock (0: as fast as it goes)",
     )
+    lockstep: bool = Field(default=True, description="run in lockstep (deterministic); off: the clock at --rtf")
+    rescore: str = Field(default="", description="score this recording of a session instead of running one")
     eeg_command: tuple[str, ...] = DEFAULT_EEG
-    """How to start the EEG source (arguments of the Python interpreter); tests substitute a stand-in."""
-    ssvep_command: tuple[str, ...] = ("-m", "services.cli", "ssvep")
+    """How to start the EEG source (a stack-file command); tests substitute a stand-in."""
+    ssvep_command: tuple[str, ...] = ("surrogate", "ssvep")
     eeg_args: tuple[str, ...] = ()
     """Extra flags for ``surrogate eeg`` (e.g. ``--preset typical``)."""
     ssvep_args: tuple[str, ...] = ()
@@ -94,8 +92,7 @@ class OnlineConfig(BaseModel):
         ge=0,
         description="sim seconds ignored at the start: the decoder's rest calibration (ssvep --rest-calibration-s) [s]",
     )
-    ready_timeout_s: float = Field(default=90.0, gt=0, description="wall seconds to wait for every service's token")
-    log_dir: str = Field(default="", description="where child processes write their logs (default: a temp dir)")
+    log_dir: str = Field(default="", description="where each session's recording and logs go (default: a temp dir)")
 
 
 def config_from(args: object) -> OnlineConfig:
@@ -118,148 +115,24 @@ def config_from(args: object) -> OnlineConfig:
     return OnlineConfig(**chosen)
 
 
-# -- what the session sees ------------------------------------------------------------------------
-@dataclass
-class SessionLog:
-    """Everything the evaluation heard, on sim time [s]."""
-
-    attention: list[AttentionEvent] = field(default_factory=list)
-    intents: list[IntentEvent] = field(default_factory=list)
-    intent_details: list[Intent] = field(default_factory=list)
-    scores: int = 0
-    first_clock_s: float | None = None
-    last_clock_s: float = 0.0
-    lock: threading.Lock = field(default_factory=threading.Lock)
-
-    def attach(self, bus: Bus) -> list[Any]:
-        def on_attention(item: Received[Message]) -> None:
-            msg = item.message
-            assert isinstance(msg, Attention)
-            with self.lock:
-                self.attention.append(AttentionEvent(msg.header.stamp_ns * 1e-9, msg.stimulus_id, msg.intention))
-
-        def on_intent(item: Received[Message]) -> None:
-            msg = item.message
-            assert isinstance(msg, Intent)
-            with self.lock:
-                self.intents.append(IntentEvent(msg.header.stamp_ns * 1e-9, msg.stimulus_id))
-                self.intent_details.append(msg)
-            log.info(
-                "intent %s at t = %.2f s (confidence %.2f)", msg.stimulus_id, msg.header.stamp_ns * 1e-9, msg.confidence
-            )
-
-        def on_scores(item: Received[Message]) -> None:
-            assert isinstance(item.message, SsvepScores)
-            with self.lock:
-                self.scores += 1
-
-        def on_clock(item: Received[Message]) -> None:
-            msg = item.message
-            assert isinstance(msg, Clock)
-            with self.lock:
-                now = msg.header.stamp_ns * 1e-9
-                if self.first_clock_s is None:
-                    self.first_clock_s = now
-                self.last_clock_s = max(self.last_clock_s, now)
-
-        return [
-            bus.subscribe("user/attention", callback=on_attention),
-            bus.subscribe("bci/intent", callback=on_intent),
-            bus.subscribe("bci/scores", callback=on_scores),
-            bus.subscribe("sim/clock", callback=on_clock),
-        ]
-
-
-# -- the processes --------------------------------------------------------------------------------
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def wait_for_router(endpoint: str, timeout_s: float) -> None:
-    """Block until something accepts TCP connections at ``tcp/HOST:PORT``."""
-    host, port = endpoint.removeprefix("tcp/").rsplit(":", 1)
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        with socket.socket() as s:
-            if s.connect_ex((host, int(port))) == 0:
-                return
-        time.sleep(0.05)
-    raise RuntimeError(f"no router listening at {endpoint} after {timeout_s:.0f} s")
-
-
-class Processes:
-    """Child processes of the session, stopped in reverse order (SIGTERM, then SIGKILL)."""
-
-    def __init__(self, log_dir: Path, env: dict[str, str]) -> None:
-        self.log_dir = log_dir
-        self.env = env
-        self.children: list[tuple[str, subprocess.Popen[bytes]]] = []
-
-    def start(self, name: str, argv: list[str]) -> subprocess.Popen[bytes]:
-        out = (self.log_dir / f"{name}.log").open("wb")
-        proc = subprocess.Popen(
-            [sys.executable, *argv], cwd=REPO_ROOT, env=self.env, stdout=out, stderr=subprocess.STDOUT
-        )
-        out.close()
-        self.children.append((name, proc))
-        log.info("started %s (pid %d): %s", name, proc.pid, " ".join(argv))
-        return proc
-
-    def exited(self) -> list[tuple[str, int]]:
-        return [(n, p.returncode) for n, p in self.children if p.poll() is not None]
-
-    def stop(self, timeout_s: float = 5.0) -> None:
-        for name, proc in reversed(self.children):
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGTERM)
-                try:
-                    proc.wait(timeout=timeout_s)
-                except subprocess.TimeoutExpired:
-                    log.warning("%s did not stop within %.0f s; killing it", name, timeout_s)
-                    proc.kill()
-                    proc.wait()
-
-
-def wait_for_tokens(bus: Bus, names: tuple[str, ...], timeout_s: float, processes: Processes | None) -> None:
-    deadline = time.monotonic() + timeout_s
-    missing: set[str] = set(names)
-    while time.monotonic() < deadline:
-        missing = set(names) - bus.alive_services(timeout=0.5)
-        if not missing:
-            return
-        if processes is not None and processes.exited():
-            break
-        time.sleep(0.2)
-    crashed = processes.exited() if processes else []
-    detail = f"; exited: {crashed} (logs in {processes.log_dir})" if processes and crashed else ""
-    raise RuntimeError(f"services not up after {timeout_s:.0f} s: {sorted(missing)}{detail}")
-
-
-def cli(*args: str) -> list[str]:
-    return ["-m", "services.cli", *args]
-
-
 # -- the session ----------------------------------------------------------------------------------
 def run_online(args: object) -> dict[str, Any]:
-    """Run (or attach to) the scripted online session(s) and return the figures (see module doc).
+    """Run the scripted online session(s) and return the figures (see module doc).
 
     With ``seeds`` (e.g. ``"1000-1002"``) one session per subject seed, one after the other; the
     figures are then pooled over every session's commands and rest (not a mean of per-session
     rates), and each session's own figures are under ``"sessions"``."""
     cfg = config_from(args)
-    if not cfg.seeds:
-        return _run_session(cfg)
-    if cfg.connect:
-        raise ValueError("seeds runs its own stacks: it cannot be combined with connect")
+    if cfg.rescore:
+        return score_recording(cfg, Path(cfg.rescore))
     base_dir = Path(cfg.log_dir) if cfg.log_dir else Path(tempfile.mkdtemp(prefix="bci_online_"))
+    if not cfg.seeds:
+        return _run_session(cfg.model_copy(update={"log_dir": str(base_dir)}))
     sessions = []
-    for seed in parse_seeds(cfg.seeds):
-        log.info("online session of subject seed %d (%s)", seed, cfg.decoder)
-        sessions.append(
-            _run_session(cfg.model_copy(update={"seed": seed, "seeds": "", "log_dir": str(base_dir / f"seed{seed}")}))
-        )
+    seeds = parse_seeds(cfg.seeds)
+    for i, seed in enumerate(seeds):
+        print(f"online session {i + 1}/{len(seeds)}: subject seed {seed} ({cfg.decoder})", flush=True)
+        sessions.append(_run_session(cfg.model_copy(update={"seed": seed, "seeds": "", "log_dir": str(base_dir)})))
     return pooled_sessions(sessions)
 
 
@@ -285,105 +158,85 @@ def pooled_sessions(sessions: list[dict[str, Any]]) -> dict[str, Any]:
     return figures
 
 
+def session_spec(cfg: OnlineConfig, run_dir: Path) -> RunSpec:
+    """The stack of one session: ui, eeg, ssvep, the scripted user and the clock (lockstep master)."""
+    seed = str(cfg.seed)
+    seeds = ["--subject-seed", seed, "--session-seed", seed] if cfg.eeg_command == DEFAULT_EEG else []
+    decoder_args = [] if cfg.decoder == "fbcca" else ["--decoder", cfg.decoder]  # fbcca: the service default
+    if cfg.decoder in CALIBRATED_DECODERS:
+        decoder_args += ["--model", str(calibrate_model(cfg, run_dir))]
+    clock = ["python", "-m", "services.experiments.clock_source", "--rtf", str(cfg.rtf)]
+    if cfg.lockstep:
+        clock += ["--lockstep", "--lockstep-wait-for", ",".join(PARTICIPANTS)]
+    elif cfg.rtf == 0:
+        raise ValueError("rtf 0 (as fast as possible) needs lockstep")
+    services = {
+        "ui": service("surrogate", "ui", "--scenario", cfg.scenario, *cfg.ui_args),
+        "eeg": service(*cfg.eeg_command, *seeds, *cfg.eeg_args),
+        "ssvep": service(*cfg.ssvep_command, *decoder_args, *cfg.ssvep_args),
+        "user": service(
+            "surrogate", "user", "--scenario", cfg.scenario, "--seed", seed, "--exit-when-done", *cfg.user_args
+        ),
+        "clock": service(*clock, depends_on=("router", "recorder", *PARTICIPANTS)),
+    }
+    services["clock"] = services["clock"].model_copy(
+        update={"ready": services["clock"].ready.model_copy(update={"token": "clock_source"})}
+    )
+    return RunSpec(name=f"bci_online_seed{seed}", services=services, out_dir=run_dir, may_exit=("user",))
+
+
+def calibrate_model(cfg: OnlineConfig, run_dir: Path) -> Path:
+    """The calibration block of the session's subject, fitted into a model file (before the session)."""
+    method = calibration_method(cfg.decoder)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    model = run_dir / f"{method}_subject{cfg.seed}.npz"
+    # the hybrids classify the decoder's default window; eTRCA or TDCA alone keeps the calibration's
+    window = ["--window-s", str(OnlineDecoderConfig().window_s)] if cfg.decoder in HYBRID_DECODERS else []
+    command = ["-m", "services.cli", "ssvep", "calibrate", "--method", method, "--subject-seed", str(cfg.seed)]
+    subprocess.run([sys.executable, *command, *window, "--out", str(model)], check=True, cwd=REPO)
+    return model
+
+
 def _run_session(cfg: OnlineConfig) -> dict[str, Any]:
     steps = load_script(cfg.scenario)  # fails here, with the file's problem, before anything starts
-    from services.bus import open_bus
+    spec = session_spec(cfg, Path(cfg.log_dir))
+    expected_s = expected_duration_s(steps, per_command_s=4.0)
+    spec.wall_timeout_s = 3.0 * expected_s / (cfg.rtf or 1.0) + 300.0
+    log.info("session of %d steps, about %.0f s of sim time; run in %s", len(steps), expected_s, spec.run_dir)
 
-    log_dir = Path(cfg.log_dir) if cfg.log_dir else Path(tempfile.mkdtemp(prefix="bci_online_"))
-    log_dir.mkdir(parents=True, exist_ok=True)
-    processes: Processes | None = None
-    endpoint = cfg.connect or f"tcp/127.0.0.1:{free_port()}"
-    env = {**os.environ, "SURROGATE_CONNECT": endpoint, "SURROGATE_LOG": os.environ.get("SURROGATE_LOG", "INFO")}
-    session = SessionLog()
-    user_proc = None
-    wall_start = time.monotonic()
-    try:
-        if not cfg.connect:
-            processes = Processes(log_dir, env)
-            processes.start("router", cli("router", "--listen", endpoint))
-            wait_for_router(endpoint, 20.0)
-        with open_bus(BusConfig(connect=(endpoint,), wait_for_router_s=20.0)) as bus:
-            subscriptions = session.attach(bus)
-            if processes is not None:
-                seed = str(cfg.seed)
-                processes.start("ui", cli("ui", "--scenario", cfg.scenario, *cfg.ui_args))
-                seeds = ["--subject-seed", seed, "--session-seed", seed] if cfg.eeg_command == DEFAULT_EEG else []
-                processes.start("eeg", [*cfg.eeg_command, *seeds, *cfg.eeg_args])
-                decoder_args = (
-                    [] if cfg.decoder == "fbcca" else ["--decoder", cfg.decoder]
-                )  # fbcca: the service default
-                if cfg.decoder in CALIBRATED_DECODERS:
-                    method = calibration_method(cfg.decoder)
-                    model = log_dir / f"{method}_subject{seed}.npz"
-                    # the hybrids classify the decoder's default window; eTRCA or TDCA alone keeps the calibration's
-                    hybrid = cfg.decoder in HYBRID_DECODERS
-                    window = ["--window-s", str(OnlineDecoderConfig().window_s)] if hybrid else []
-                    calibrate = cli(
-                        "ssvep", "calibrate", "--method", method, "--subject-seed", seed, *window, "--out", str(model)
-                    )
-                    subprocess.run(
-                        [sys.executable, *calibrate],
-                        check=True,
-                        env=env,
-                    )
-                    decoder_args += ["--model", str(model)]
-                processes.start("ssvep", [*cfg.ssvep_command, *decoder_args, *cfg.ssvep_args])
-                user_proc = processes.start(
-                    "user", cli("user", "--scenario", cfg.scenario, "--seed", seed, "--exit-when-done", *cfg.user_args)
-                )
-                wait_for_tokens(bus, STACK_SERVICES, cfg.ready_timeout_s, processes)
-                processes.start("clock_source", ["-m", "services.experiments.clock_source", "--rtf", str(cfg.rtf)])
-            expected_s = expected_duration_s(steps, per_command_s=4.0)
-            wall_limit_s = 3.0 * (cfg.duration_s or expected_s) / cfg.rtf + 120.0
-            log.info(
-                "session of %d steps, about %.0f s of sim time (rtf %.2f); logs in %s",
-                len(steps),
-                expected_s,
-                cfg.rtf,
-                log_dir,
-            )
-            end_s = _wait_for_end(cfg, session, user_proc, processes, wall_start + wall_limit_s)
-            for sub in subscriptions:
-                sub.close()
-    finally:
-        if processes is not None:
-            processes.stop()
-    return _score(cfg, session, end_s, log_dir, time.monotonic() - wall_start)
+    def user_done(ctx: RunContext) -> bool:
+        return ctx.exited("user") == 0
+
+    def progress(ctx: RunContext) -> str:
+        return f"{ctx.clock.now_s() / expected_s:.0%} of the script"
+
+    outcome = run_stack(spec, user_done, progress)
+    figures = score_recording(cfg, outcome.recording)
+    figures.update(wall_s=round(outcome.wall_s, 1), real_time_factor=round(outcome.real_time_factor, 2))
+    return figures
 
 
-def _wait_for_end(
-    cfg: OnlineConfig,
-    session: SessionLog,
-    user_proc: subprocess.Popen[bytes] | None,
-    processes: Processes | None,
-    wall_deadline: float,
-) -> float:
-    """Sim time [s] at which the session ended: the user finished its script, or ``duration_s`` passed."""
-    while time.monotonic() < wall_deadline:
-        with session.lock:
-            now_s, first_s = session.last_clock_s, session.first_clock_s
-        if user_proc is not None and user_proc.poll() is not None:
-            if user_proc.returncode != 0:
-                raise RuntimeError(f"the simulated user exited with code {user_proc.returncode}; see its log")
-            time.sleep(0.3)  # let the last messages arrive
-            return now_s
-        if processes is not None:
-            crashed = [(n, rc) for n, rc in processes.exited() if n != "user"]
-            if crashed:
-                raise RuntimeError(
-                    f"stack process(es) exited during the session: {crashed} (logs in {processes.log_dir})"
-                )
-        if cfg.duration_s and first_s is not None and now_s - first_s >= cfg.duration_s:
-            return now_s
-        time.sleep(0.1)
-    raise TimeoutError("the online session did not finish in time (is the clock running? is the user scripted?)")
-
-
-def _score(cfg: OnlineConfig, session: SessionLog, end_s: float, log_dir: Path, wall_s: float) -> dict[str, Any]:
-    with session.lock:
-        attention, intents = list(session.attention), list(session.intents)
+def score_recording(cfg: OnlineConfig, recording: Path) -> dict[str, Any]:
+    """The session's figures from its recording: ``user/attention`` against ``bci/intent``."""
+    attention: list[AttentionEvent] = []
+    intents: list[IntentEvent] = []
+    scores = 0
+    last_s = 0.0
+    for item in read_recording(recording, {"user/attention", "bci/intent", "bci/scores", "sim/clock"}):
+        stamp_s = item.message.header.stamp_ns * 1e-9  # type: ignore[attr-defined]
+        if isinstance(item.message, Attention):
+            attention.append(AttentionEvent(stamp_s, item.message.stimulus_id, item.message.intention))
+        elif isinstance(item.message, Intent):
+            intents.append(IntentEvent(stamp_s, item.message.stimulus_id))
+        elif item.topic == "bci/scores":
+            scores += 1
+        else:
+            last_s = max(last_s, stamp_s)
     if not attention:
-        raise RuntimeError("no user/attention heard during the session: is the user running?")
+        raise RuntimeError(f"no user/attention in {recording}: did the simulated user run?")
+    attention.sort(key=lambda a: a.stamp_s)
+    intents.sort(key=lambda i: i.stamp_s)
+    end_s = max(last_s, attention[-1].stamp_s)
     start_s = attention[0].stamp_s + cfg.warmup_s
     score = score_session(attention, intents, start_s, end_s, cfg.late_grace_s)
     figures: dict[str, Any] = figures_of(score, end_s - start_s, cfg.within_s, cfg.late_grace_s)
@@ -401,13 +254,13 @@ def _score(cfg: OnlineConfig, session: SessionLog, end_s: float, log_dir: Path, 
     ]
     figures.update(
         {
-            "scores_received": session.scores,
-            "wall_s": round(wall_s, 1),
+            "scores_received": scores,
             "rtf": cfg.rtf,
+            "lockstep": cfg.lockstep,
             "seed": cfg.seed,
             "decoder": cfg.decoder,
             "scenario": cfg.scenario,
-            "log_dir": str(log_dir),
+            "recording": str(recording),
             "commands": commands,
         }
     )
@@ -449,7 +302,7 @@ def format_table(figures: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m services.experiments.bci_online",
         description=__doc__,
@@ -461,9 +314,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--seeds", default="", help="several subjects, one session each, pooled (e.g. 1000-1002 or 1000,1005)"
     )
-    parser.add_argument("--rtf", type=float, default=defaults.rtf)
-    parser.add_argument("--connect", default="", help="measure a running stack at this router endpoint")
-    parser.add_argument("--duration-s", type=float, default=0.0)
+    parser.add_argument("--rtf", type=float, default=defaults.rtf, help="the most sim s per wall s (0: max, lockstep)")
+    parser.add_argument("--no-lockstep", dest="lockstep", action="store_false", help="the clock at --rtf, no waiting")
+    parser.add_argument("--rescore", default="", help="score this recording of a session instead of running one")
     parser.add_argument("--eeg-args", default="", help="extra flags for surrogate eeg, one string")
     parser.add_argument(
         "--decoder",
@@ -474,11 +327,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ssvep-args", default="", help="extra flags for surrogate ssvep, one string")
     parser.add_argument("--user-args", default="", help="extra flags for surrogate user, one string")
     parser.add_argument("--warmup-s", type=float, default=defaults.warmup_s)
-    parser.add_argument("--log-dir", default="")
+    parser.add_argument("--log-dir", default="", help="where recordings and logs go (default: a temp dir)")
     parser.add_argument("--json", default="benchmarks/results/bci_online.json", help="where to write the figures")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    from services.experiments.harness import RunFailed
+
+    args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)-7s %(name)s: %(message)s")
-    figures = run_online(args)
+    try:
+        figures = run_online(args)
+    except RunFailed as exc:
+        print(f"online session failed: {exc}", file=sys.stderr)
+        return 1
     print(format_table(figures))
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps({"online": figures}, indent=2))

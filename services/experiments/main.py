@@ -2,20 +2,19 @@
 
 Sub-commands:
 
-- ``bci``: offline SSVEP evaluation (:mod:`services.experiments.bci_offline`) and, when
-  :mod:`services.experiments.bci_online` exists, the online run in the stack
-  (``run_online(args) -> dict``): by default ``--decoder tdca+fbcca`` on subject seeds
-  1000-1005 at rtf 2, pooled; flags for it go through as ``--online-<flag> VALUE`` (e.g.
-  ``--online-decoder fbcca --online-seeds 1000``). Writes ``bci.json``, ``bci_accuracy.png`` and
-  ``bci_itr.png``.
+- ``bci``: offline SSVEP evaluation (:mod:`services.experiments.bci_offline`) and the online run
+  in the stack on the experiment harness (:mod:`services.experiments.bci_online`, in lockstep):
+  by default ``--online-decoder tdca+fbcca`` on subject seeds 1000-1005 (``--online-seeds``),
+  pooled. Writes ``bci.json``, ``bci_accuracy.png`` and ``bci_itr.png``.
+
+A part of the stack that crashes, or a run that cannot finish, ends the command with a non-zero
+status that names it (the figures gathered so far are still written); a misspelt flag is an error.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
-import logging
 import sys
 import time
 from pathlib import Path
@@ -60,32 +59,32 @@ def plot_offline(offline: dict, out_dir: Path) -> list[Path]:  # type: ignore[ty
     return paths
 
 
-ONLINE_DEFAULTS = {"online_decoder": "tdca+fbcca", "online_seeds": "1000-1005", "online_rtf": "2"}
+ONLINE_DEFAULTS = {"online_decoder": "tdca+fbcca", "online_seeds": "1000-1005", "online_rtf": 0.0}
 """What ``surrogate experiment bci`` measures online unless told otherwise (``--online-decoder fbcca``,
 ``--online-seeds 1000``, ``--online-rtf 1``, ...): the best online decoder, calibrated per subject,
-on six subjects no default was tuned on, at twice real time (everything runs on sim time). Six, not
-three: with three sessions (72 commands, 9 min of rest) one event moves the wrong-command rate by
-1.4 % and the false-activation rate by 0.11/min, too coarse for targets of 1 % and 0.3/min."""
+on six subjects no default was tuned on, in lockstep as fast as the stack goes (everything runs on
+sim time). Six, not three: with three sessions (72 commands, 9 min of rest) one event moves the
+wrong-command rate by 1.4 % and the false-activation rate by 0.11/min, too coarse for targets of
+1 % and 0.3/min."""
+
+
+class OnlinePartFailed(RuntimeError):
+    """The online run did not complete (a service crashed, a session timed out)."""
 
 
 def run_online_part(args: argparse.Namespace) -> dict:  # type: ignore[type-arg]
+    from services.experiments.bci_online import format_table, run_online
+    from services.experiments.harness import RunFailed
+
     for name, value in ONLINE_DEFAULTS.items():
         chosen = name == "online_seeds" and getattr(args, "online_seed", None) is not None  # one subject asked for
         if getattr(args, name, None) is None and not chosen:
             setattr(args, name, value)
     try:
-        module = importlib.import_module("services.experiments.bci_online")
-    except ModuleNotFoundError as exc:
-        if exc.name == "services.experiments.bci_online":
-            return {"available": False, "reason": "services/experiments/bci_online.py is not built yet"}
-        raise
-    try:
-        figures = dict(module.run_online(args))
-    except Exception as exc:  # the offline figures must still be written
-        logging.getLogger("surrogate.experiment").exception("the online part failed")
-        return {"available": False, "reason": f"the online part failed: {exc}"}
-    if hasattr(module, "format_table"):
-        print(module.format_table(figures))
+        figures = dict(run_online(args))
+    except RunFailed as exc:
+        raise OnlinePartFailed(str(exc)) from None
+    print(format_table(figures))
     return figures
 
 
@@ -111,19 +110,24 @@ def cmd_bci(args: argparse.Namespace) -> int:
         report.update(run_offline(cfg))
         print(format_table(report["offline"]))  # type: ignore[arg-type]
         print(f"(offline part took {time.monotonic() - started:.0f} s)")
+    failure = None
     if args.no_online:
         report["online"] = {"available": False, "reason": "skipped (--no-online)"}
     else:
-        online = run_online_part(args)
-        report["online"] = online
-        if online.get("available") is False:
-            print(f"online part not available: {online['reason']}")
+        try:
+            report["online"] = run_online_part(args)
+        except OnlinePartFailed as exc:
+            failure = str(exc)
+            report["online"] = {"available": False, "failed": failure}
     json_path.parent.mkdir(parents=True, exist_ok=True)
     json_path.write_text(json.dumps(report, indent=1))
     print(f"wrote {json_path}")
     if "offline" in report and not args.no_plots:
         for path in plot_offline(report["offline"], out_dir):  # type: ignore[arg-type]
             print(f"wrote {path}")
+    if failure is not None:
+        print(f"surrogate experiment bci: the online part failed: {failure}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -143,43 +147,26 @@ def build_parser() -> argparse.ArgumentParser:
     bci.add_argument("--no-online", action="store_true", help="skip the online part")
     bci.add_argument("--online-only", action="store_true", help="skip the offline part")
     bci.add_argument("--no-plots", action="store_true")
+    online = bci.add_argument_group("online part (the stack on the experiment harness)")
+    online.add_argument("--online-decoder", help=f"decoder (default {ONLINE_DEFAULTS['online_decoder']})")
+    online.add_argument("--online-seeds", help=f"subject seeds, pooled (default {ONLINE_DEFAULTS['online_seeds']})")
+    online.add_argument("--online-seed", type=int, help="one subject seed instead of --online-seeds")
+    online.add_argument("--online-rtf", type=float, help="the most sim s per wall s (default 0: as fast as it goes)")
+    online.add_argument("--online-no-lockstep", dest="online_lockstep", action="store_false", default=None,
+                        help="run the clock at --online-rtf without waiting for the services")  # fmt: skip
+    online.add_argument("--online-scenario", help="scenario file of the session")
+    online.add_argument("--online-warmup-s", type=float, help="sim seconds ignored at the start")
+    online.add_argument("--online-log-dir", help="where each session's recording and logs go")
+    online.add_argument("--online-rescore", help="score this recording of a session instead of running one")
+    for part in ("eeg", "ssvep", "user", "ui"):
+        online.add_argument(f"--online-{part}-args", help=f"extra flags for surrogate {part}, one string")
     bci.set_defaults(func=cmd_bci, decoders=list(DECODERS))
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args, extra = parser.parse_known_args(argv)
-    # flags this parser does not know belong to the online part: `--online-rtf 5` → args.online_rtf
-    args.online_args = extra
-    try:
-        for name, value in _flag_pairs(extra):
-            setattr(args, name, value)
-    except ValueError as exc:
-        parser.error(str(exc))
-    if extra and getattr(args, "no_online", False):
-        parser.error(f"unrecognised arguments: {extra}")
+    args = build_parser().parse_args(argv)
     return int(args.func(args))
-
-
-def _flag_pairs(extra: list[str]) -> list[tuple[str, str]]:
-    """``["--online-rtf", "5", "--x=y"]`` → ``[("online_rtf", "5"), ("x", "y")]``."""
-    pairs, i = [], 0
-    while i < len(extra):
-        flag = extra[i]
-        if not flag.startswith("--"):
-            raise ValueError(f"unexpected argument {flag!r} (flags for the online part look like --online-rtf 5)")
-        if "=" in flag:
-            name, value = flag[2:].split("=", 1)
-            i += 1
-        elif i + 1 < len(extra) and not extra[i + 1].startswith("--"):
-            name, value = flag[2:], extra[i + 1]
-            i += 2
-        else:
-            name, value = flag[2:], "true"
-            i += 1
-        pairs.append((name.replace("-", "_"), value))
-    return pairs
 
 
 if __name__ == "__main__":

@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     from services.bus import open_bus
 
     try:
-        bus = open_bus(bus_config_from_args(args))
+        bus = open_bus(bus_config_from_args(args, role="evaluator"))
     except BusError as exc:
         print(f"surrogate echo: {exc}", file=sys.stderr)
         return 2

@@ -202,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     install_stop_signals(stop)
     try:
-        bus = open_bus(bus_config_from_args(args))
+        bus = open_bus(bus_config_from_args(args, role="evaluator"))
     except BusError as exc:
         log.error("%s", exc)
         return 2

@@ -17,15 +17,29 @@ class SimConfig(BaseModel):
     robot_y: float = Field(default=L.ROBOT_START.y, description="start position y [m] (world)")
     robot_yaw: float = Field(default=L.ROBOT_START.yaw, description="start heading [rad] (world)")
     timestep_s: float = Field(default=0.0025, ge=0.001, le=0.005, description="physics step [s]")
-    state_rate_hz: float = Field(default=200.0, gt=0, description="joint states and wrist wrenches [Hz]")
-    clock_rate_hz: float = Field(default=100.0, gt=0, description="sim/clock [Hz]")
+    state_rate_hz: float = Field(
+        default=200.0, gt=0, description="joint states, wrist wrenches and sim/clock (one tick each) [Hz]"
+    )
     tf_rate_hz: float = Field(default=50.0, gt=0, description="sim/tf, sim/odom and truth/* [Hz]")
     grasp_rate_hz: float = Field(default=10.0, gt=0, description="sim/grasp/* [Hz]")
-    camera: bool = Field(default=True, description="render and publish the head camera")
-    camera_rate_hz: float = Field(default=15.0, gt=0, description="head camera RGB + depth [Hz] (sim time)")
-    camera_width: int = Field(default=640, gt=0, le=1280)
-    camera_height: int = Field(default=480, gt=0, le=960)
+    camera: bool = Field(default=True, description="publish sim/state for `surrogate camera` to render")
+    camera_rate_hz: float = Field(
+        default=15.0, gt=0, description="sim/state (so the head camera's frames) [Hz of sim time]"
+    )
     grasp_force_threshold_n: float = Field(default=1.0, gt=0, description="contact force that closes an armed hand [N]")
+    lockstep: bool = Field(
+        default=False,
+        description="step past a tick only when every lockstep participant has answered it (deterministic runs)",
+    )
+    lockstep_wait_for: str = Field(
+        default="", description="comma-separated participants to wait for before the first tick (lockstep)"
+    )
+    lockstep_timeout_s: float = Field(
+        default=10.0, gt=0, description="wall seconds to wait for an answer before stepping on (logged, counted)"
+    )
+    lockstep_start_timeout_s: float = Field(
+        default=120.0, gt=0, description="wall seconds to wait for --lockstep-wait-for before giving up"
+    )
     duration_s: float = Field(
         default=0.0, ge=0.0, description="stop after this much sim time [s]; 0 = run until stopped"
     )

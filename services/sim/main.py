@@ -1,17 +1,20 @@
 """``surrogate sim``: the MuJoCo simulator service.
 
 Steps the iCub in its room on sim time (implicit integrator, 2.5 ms step) paced at ``--rtf``, and
-publishes the clock, joint states and wrist wrenches (200 Hz), the head camera (RGB + metric
-depth, 640x480, 15 Hz), frame transforms, odometry, grasp states and ground truth (``truth/*``,
-evaluation only). Accepts ``cmd/joints/{group}``, ``cmd/base_velocity`` and ``cmd/grasp``.
+publishes joint states, wrist wrenches and the clock (200 Hz, one tick every 5 ms), the full state
+for renderers (``sim/state``, 15 Hz: ``surrogate camera`` turns it into the RGB-D head camera),
+frame transforms, odometry, grasp states and ground truth (``truth/*``, evaluation only). Accepts
+``cmd/joints/{group}``, ``cmd/base_velocity`` and ``cmd/grasp``.
 
     surrogate sim [--rtf 1.0] [--base-mode free|planar] [--no-camera] ...
+    surrogate sim --lockstep --lockstep-wait-for camera,head   # deterministic: waits for answers
     surrogate sim snapshot --out DIR [--base-mode free|planar]   # DIR/head_camera.png, DIR/overview.png
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
 import threading
@@ -25,11 +28,14 @@ from services.sim.config import SimConfig
 
 
 def run(bus: Bus, cfg: SimConfig, stop: threading.Event) -> None:
-    from services.sim.node import SimNode
+    from services.sim.node import LockstepStartError, SimNode
 
     node = SimNode(bus, cfg)
     try:
         node.run(stop)
+    except LockstepStartError as exc:
+        logging.getLogger("surrogate.sim").error("%s", exc)
+        raise SystemExit(3) from None
     finally:
         node.close()
 

@@ -42,8 +42,11 @@ from services.ssvep.online import (
     calibration_method,
 )
 from services.subscription import Received
+from services.ticks import ticks
 
 log = logging.getLogger("surrogate.ssvep")
+LOOP_PERIOD_S = 0.01
+"""The loop decodes what arrived every 10 ms of sim time (EEG comes in chunks of 125 ms)."""
 _DEFAULTS = OnlineDecoderConfig()
 
 
@@ -249,15 +252,13 @@ def run(bus: Bus, cfg: SsvepConfig, stop: threading.Event) -> None:
         cfg.rest_calibration_s,
     )
     try:
-        while not stop.is_set():
-            item = service.eeg.recv(timeout=0.1)
-            if item is None:
-                continue
-            assert isinstance(item.message, EegChunk)
-            try:
-                service.handle(item.message)
-            except Exception:  # a decoder bug must not take the BCI down; say what failed
-                log.exception("failed to decode chunk %d", item.message.header.seq)
+        for _ in ticks(bus, LOOP_PERIOD_S, stop, participant="ssvep"):
+            for item in service.eeg.drain():
+                assert isinstance(item.message, EegChunk)
+                try:
+                    service.handle(item.message)
+                except Exception:  # a decoder bug must not take the BCI down; say what failed
+                    log.exception("failed to decode chunk %d", item.message.header.seq)
     finally:
         service.close()
 

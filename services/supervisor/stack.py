@@ -108,6 +108,9 @@ class ServiceSpec(_Strict):
     only_without: list[str] = []
     """Run only when none of these services is part of the run (a stand-in: a clock source
     when the simulator is left out or is not in the stack at all)."""
+    only_with: list[str] = []
+    """Run only when all of these services are part of the run (the camera renders the sim's
+    state: without the sim it has nothing to do)."""
     description: str = ""
 
 
@@ -231,6 +234,7 @@ def select(stack: Stack, only: Iterable[str] = (), without: Iterable[str] = ()) 
             add(name)
     keep -= set(without)
     keep = {n for n in keep if not keep.intersection(stack.services[n].only_without)}
+    keep = {n for n in keep if set(stack.services[n].only_with) <= keep}
     if not keep:
         raise StackError("no service left to run after --only/--except")
     services = {
@@ -238,6 +242,7 @@ def select(stack: Stack, only: Iterable[str] = (), without: Iterable[str] = ()) 
             update={
                 "depends_on": [d for d in spec.depends_on if d in keep],
                 "only_without": [d for d in spec.only_without if d in keep],
+                "only_with": list(spec.only_with),
             }
         )
         for name, spec in stack.services.items()

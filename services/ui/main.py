@@ -26,11 +26,11 @@ from schemas.foxglove import CompressedImage, RawImage
 from schemas.planner import PlannerState
 from schemas.vision import Detections
 from services.bus_api import Bus, BusError
-from services.clock import SimClock
 from services.config import add_bus_arguments, bus_config_from_args
 from services.logs import setup_logging
 from services.runtime import service_main
 from services.subscription import Received
+from services.ticks import ticks
 from services.ui.compose import encode_jpeg, write_png
 from services.ui.config import UiConfig
 from services.ui.offer import StimulusOffer, empty_menu
@@ -39,8 +39,8 @@ from services.ui.view import render
 
 log = logging.getLogger("surrogate.ui")
 VIEW_FRAME = "hmd"
-CLOCK_TICK_NS = 10_000_000  # sim/clock is published at 100 Hz
-IDLE_WAIT_S = 0.02
+LOOP_PERIOD_S = 0.01
+"""The loop's tick [s of sim time]: the view and the stimuli go out on the first tick they are due."""
 
 
 def load_offer(cfg: UiConfig) -> tuple[StimulusOffer, str]:
@@ -79,7 +79,6 @@ def run(bus: Bus, cfg: UiConfig, stop: threading.Event) -> None:
         with lock:
             offer.set_regions({d.object_id: d.bbox for d in detections.detections if d.bbox})
 
-    clock = SimClock(bus)
     detections_sub = bus.subscribe("vision/detections", callback=on_detections)
     camera_sub = bus.subscribe("sim/camera/rgb")
     planner_sub = bus.subscribe("planner/state", callback=on_planner)
@@ -87,14 +86,10 @@ def run(bus: Bus, cfg: UiConfig, stop: threading.Event) -> None:
     view_pub = bus.publisher("ui/view")
     view_period_ns = int(1e9 / cfg.view_rate_hz)
     stimuli_period_ns = int(cfg.stimuli_period_s * 1e9)
-    if not clock.wait_started(timeout=2.0):
-        log.info("waiting for sim/clock (start the sim or a clock source)")
     next_view_ns = next_stimuli_ns = 0
     try:
-        while not stop.is_set():
-            if not clock.wait_started(timeout=0.2):
-                continue
-            now_ns = clock.now_ns()
+        for tick in ticks(bus, LOOP_PERIOD_S, stop, participant="ui"):
+            now_ns = tick.stamp_ns
             if now_ns + stimuli_period_ns < next_stimuli_ns or now_ns + view_period_ns < next_view_ns:
                 next_view_ns = next_stimuli_ns = now_ns  # time went backwards (replay loop, sim restart)
             if changed.is_set() or now_ns >= next_stimuli_ns:
@@ -117,14 +112,12 @@ def run(bus: Bus, cfg: UiConfig, stop: threading.Event) -> None:
                     )
                 )
                 # stay on the frame grid, but after a stall never send the next frame sooner
-                # than one period less the clock's granularity (a burst of stale-time frames)
-                next_view_ns = max(next_view_ns + view_period_ns, now_ns + view_period_ns - CLOCK_TICK_NS)
-            clock.wait_until_ns(min(next_view_ns, next_stimuli_ns), timeout=IDLE_WAIT_S)
+                # than one period less a loop tick (a burst of stale-time frames)
+                next_view_ns = max(next_view_ns + view_period_ns, now_ns + view_period_ns - int(LOOP_PERIOD_S * 1e9))
     finally:
         camera_sub.close()
         planner_sub.close()
         detections_sub.close()
-        clock.close()
 
 
 # -- snapshot -------------------------------------------------------------------------------------

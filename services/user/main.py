@@ -22,6 +22,7 @@ from services.bus_api import Bus
 from services.clock import SimClock
 from services.runtime import service_main
 from services.subscription import Received
+from services.ticks import ticks
 from services.ui.stimulus_file import ScenarioError
 from services.user.behaviour import BehaviourParams, Gaze, SimulatedUser
 from services.user.config import UserConfig
@@ -30,9 +31,8 @@ from services.user.keys import QUIT_KEYS, KeyChoiceError, key_help, stimulus_for
 from services.user.script import load_script
 
 log = logging.getLogger("surrogate.user")
-TICK_NS = 10_000_000
-"""The behaviour advances every 10 ms of sim time (every sim/clock tick at 100 Hz)."""
-WALL_WAIT_S = 0.05
+TICK_S = 0.01
+"""The behaviour advances every 10 ms of sim time."""
 
 
 class LatestOffer:
@@ -96,7 +96,6 @@ def run_script(
     bus: Bus,
     cfg: UserConfig,
     stop: threading.Event,
-    clock: SimClock,
     offers: LatestOffer,
     publisher: AttentionPublisher,
 ) -> None:
@@ -127,15 +126,12 @@ def run_script(
     intent_sub = bus.subscribe("bci/intent", callback=on_intent)
     start_ns: int | None = None
     try:
-        while not stop.is_set():
-            if not clock.wait_started(timeout=0.2):
-                continue
-            now_ns = clock.now_ns()
+        for tick in ticks(bus, TICK_S, stop, participant="user"):
+            now_ns = tick.stamp_ns
             offer = offers.get()
             if start_ns is None:
                 if offer is None:  # nothing to look at yet: rest until the ui is up
                     publisher.offer(Gaze(0, None, "rest"), now_ns)
-                    clock.wait_until_ns(now_ns + TICK_NS, timeout=WALL_WAIT_S)
                     continue
                 start_ns = now_ns + int(cfg.start_delay_s * 1e9)
                 log.info("script of %d steps from %s starts at t = %.2f s", len(steps), cfg.scenario, start_ns * 1e-9)
@@ -152,7 +148,6 @@ def run_script(
                 recognised = sum(o.selected_s is not None for o in user.outcomes)
                 log.info("script done: %d of %d commands selected by the decoder", recognised, len(user.outcomes))
                 return
-            clock.wait_until_ns(now_ns + TICK_NS, timeout=WALL_WAIT_S)
     finally:
         intent_sub.close()
 
@@ -212,7 +207,7 @@ def run_keys(stop: threading.Event, clock: SimClock, offers: LatestOffer, publis
 
 
 def run(bus: Bus, cfg: UserConfig, stop: threading.Event) -> None:
-    clock = SimClock(bus)
+    clock = bus.sim_clock()
     offers = LatestOffer()
     stimuli_sub = bus.subscribe("ui/stimuli", callback=offers)
     publisher = AttentionPublisher(bus, int(1e9 / cfg.publish_rate_hz))
@@ -220,14 +215,13 @@ def run(bus: Bus, cfg: UserConfig, stop: threading.Event) -> None:
         if cfg.keys:
             run_keys(stop, clock, offers, publisher)
         else:
-            run_script(bus, cfg, stop, clock, offers, publisher)
+            run_script(bus, cfg, stop, offers, publisher)
     finally:
         stimuli_sub.close()
-        clock.close()
 
 
 def main(argv: list[str] | None = None) -> int:
-    return service_main("user", UserConfig, run, argv, description=__doc__)
+    return service_main("user", UserConfig, run, argv, description=__doc__, role="user_standin")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,135 @@
+"""``surrogate camera``: the RGB-D head camera, rendered from ``sim/state`` in its own process.
+
+Subscribes ``sim/state`` (the simulator's full kinematic state, 15 Hz) and publishes
+``sim/camera/rgb`` (rgb8), ``sim/camera/depth`` (32FC1 metric z-depth [m]) and
+``sim/camera/info`` for every state on its period, stamped with the state's sim time, in the
+optical frame ``head_camera_optical`` (OpenCV: z forward, x right, y down).
+
+Rendering here rather than in the physics loop keeps the 200 Hz state stream even (a 640x480
+frame costs ~40 ms of software rendering and ~10 ms of encoding, held the GIL, and stalled the
+physics thread) and lets a second camera, or a renderer on another machine, come for free: any
+number of ``surrogate camera`` processes can render the same states. In lockstep the camera is
+a participant: the sim waits for each frame before stepping past its tick.
+
+    surrogate camera [--rate-hz 15] [--width 640 --height 480]
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import threading
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede importing mujoco
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from schemas.foxglove import CameraCalibration, RawImage
+from schemas.robot import SimState
+from services.bus_api import Bus
+from services.runtime import service_main
+from services.ticks import ticks
+
+log = logging.getLogger("surrogate.camera")
+OPTICAL_FRAME = "head_camera_optical"
+
+
+class CameraConfig(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    rate_hz: float = Field(default=15.0, gt=0, description="frames per second of sim time (match sim --camera-rate-hz)")
+    width: int = Field(default=640, gt=0, le=1280)
+    height: int = Field(default=480, gt=0, le=960)
+    participant: str = Field(default="camera", pattern=r"^[a-z0-9_]+$", description="lockstep participant name")
+
+
+class CameraNode:
+    """Renders the newest state on each tick and publishes the three camera keys."""
+
+    def __init__(self, bus: Bus, cfg: CameraConfig) -> None:
+        from services.camera.renderer import StateRenderer
+        from sim.scene import SceneConfig
+
+        self.cfg = cfg
+        self.renderer = StateRenderer(cfg.width, cfg.height, SceneConfig())  # the default scene, built up front
+        self.states = bus.subscribe("sim/state")
+        self._pub = {name: bus.publisher(f"sim/camera/{name}") for name in ("rgb", "depth", "info")}
+        self.last_stamp_ns = -1
+        self.frames = 0
+        self.failures = 0
+
+    def step(self) -> bool:
+        """Render and publish the newest state if it is new; returns whether a frame went out."""
+        from services.camera.renderer import StateMismatch
+
+        item = self.states.latest()
+        if item is None:
+            return False
+        state = item.message
+        assert isinstance(state, SimState)
+        if state.header.stamp_ns == self.last_stamp_ns:
+            return False
+        self.last_stamp_ns = state.header.stamp_ns
+        try:
+            frame = self.renderer.render(state)
+        except (StateMismatch, ValueError) as exc:
+            self.failures += 1
+            log.error("cannot render sim/state at %.3f s: %s", state.header.stamp_ns * 1e-9, exc)
+            return False
+        self.publish(frame.stamp_ns, frame.rgb, frame.depth)
+        self.frames += 1
+        return True
+
+    def publish(self, stamp_ns: int, rgb: np.ndarray, depth: np.ndarray) -> None:
+        k = self.renderer.intrinsics
+        w, h = k.width, k.height
+        for name, encoding, pixels, step in (("rgb", "rgb8", rgb, 3 * w), ("depth", "32FC1", depth, 4 * w)):
+            pub = self._pub[name]
+            header = pub.header(stamp_ns, OPTICAL_FRAME)
+            data = np.ascontiguousarray(pixels, dtype=np.uint8 if encoding == "rgb8" else "<f4").tobytes()
+            pub.publish(
+                RawImage(
+                    **RawImage.stamp_fields(header),
+                    width=w,
+                    height=h,
+                    encoding=encoding,  # type: ignore[arg-type]
+                    step=step,
+                    data=data,
+                )
+            )
+        pub = self._pub["info"]
+        header = pub.header(stamp_ns, OPTICAL_FRAME)
+        pub.publish(
+            CameraCalibration(
+                **CameraCalibration.stamp_fields(header),
+                width=w,
+                height=h,  # type: ignore[arg-type]
+                K=[k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0],
+                P=[k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0],
+            )
+        )
+
+    def close(self) -> None:
+        self.states.close()
+        self.renderer.close()
+
+
+def run(bus: Bus, cfg: CameraConfig, stop: threading.Event) -> None:
+    node = CameraNode(bus, cfg)
+    log.info("rendering sim/state at %g Hz, %dx%d", cfg.rate_hz, cfg.width, cfg.height)
+    try:
+        for _ in ticks(bus, 1.0 / cfg.rate_hz, stop, participant=cfg.participant):
+            node.step()
+    finally:
+        log.info("%d frames rendered, %d states refused", node.frames, node.failures)
+        node.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    return service_main("camera", CameraConfig, run, argv, description=__doc__)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
