@@ -26,27 +26,28 @@ _PRIORITY = {
     QueuePolicy.LOSSLESS: zenoh.Priority.DATA_HIGH,
     QueuePolicy.LATEST: zenoh.Priority.DATA,
 }
-TICK_TOPICS = ("sim/clock", "lockstep/ack")
-"""Sent at the lowest priority of all data, so a tick never overtakes a sample sent before it on
-the same link, nor a lockstep answer the samples it answers for: Zenoh serves priorities
-strictly, and is FIFO within one (``docs/architecture.md#lockstep``)."""
 LARGE_PAYLOAD_BYTES = 64 * 1024
 RAW_FIFO_CAPACITY = 8192
 """Samples a raw subscription's Rust-side FIFO holds before zenoh's receive thread waits."""
 
 
-def publisher_qos(topic: Topic | None) -> tuple[zenoh.CongestionControl, zenoh.Priority, bool]:
+def publisher_qos(topic: Topic | None, lockstep: bool = False) -> tuple[zenoh.CongestionControl, zenoh.Priority, bool]:
     """``(congestion control, priority, express)`` for a key of ``topic`` (``None``: raw, lossless).
 
-    ``latest`` keys drop rather than block when a subscriber's queue is full (a stalled subscriber
-    must never slow the publisher: old state is worthless anyway); ``lossless`` keys (commands,
-    intents, EEG, acks) block. Large payloads (images) go at a lower priority without express, so
-    they never delay small state; ticks go last (:data:`TICK_TOPICS`)."""
+    In real time, ``latest`` keys drop rather than block when a queue is full (a stalled subscriber
+    must never slow the publisher: old state is worthless anyway) and ``lossless`` keys (commands,
+    intents, EEG, acks) block; large payloads (images) go at a lower priority without express, so
+    they never delay small state. ``sim/clock`` shares its lane with the joint states it follows:
+    Zenoh keeps order only within one priority (measured: of 3,000 pairs sent DATA then BACKGROUND,
+    the second overtook the first 2,780 times).
+
+    In ``lockstep`` every key blocks and shares one priority lane, so each tick arrives after
+    everything sent before it, whatever its key."""
+    if lockstep:
+        return zenoh.CongestionControl.BLOCK, zenoh.Priority.DATA, True
     policy = topic.policy if topic is not None else QueuePolicy.LOSSLESS
     congestion = zenoh.CongestionControl.DROP if policy is QueuePolicy.LATEST else zenoh.CongestionControl.BLOCK
     large = topic is not None and topic.max_payload_bytes > LARGE_PAYLOAD_BYTES * 16
-    if topic is not None and topic.name in TICK_TOPICS:
-        return congestion, zenoh.Priority.BACKGROUND, True
     return congestion, zenoh.Priority.DATA_LOW if large else _PRIORITY[policy], not large
 
 
@@ -115,7 +116,7 @@ class ZenohBus(Bus):
             with self._lock:
                 pub = self._publishers.get(key)
                 if pub is None:
-                    congestion, priority, express = publisher_qos(topic)
+                    congestion, priority, express = publisher_qos(topic, self.cfg.lockstep)
                     pub = self.session.declare_publisher(
                         key, congestion_control=congestion, priority=priority, express=express
                     )
@@ -165,10 +166,15 @@ class ZenohBus(Bus):
         return cancel
 
     def _attach(self, key_expr: str, feed: RawCallback) -> Callable[[], None]:
+        """``feed`` runs on Zenoh's receive task itself (``indirect=False``): it only appends to the
+        delivery inbox, and running it there keeps the arrival order across subscriptions, which
+        zenoh-python's default (each callback subscriber on a thread of its own) loses (measured:
+        a key's sample published after another key's arrived before it in half the cases)."""
+
         def on_sample(sample: zenoh.Sample) -> None:
             feed(str(sample.key_expr), sample.payload.to_bytes())
 
-        sub = self.session.declare_subscriber(key_expr, on_sample)
+        sub = self.session.declare_subscriber(key_expr, zenoh.handlers.Callback(on_sample, indirect=False))
         return sub.undeclare
 
     # -- liveliness ------------------------------------------------------------------------

@@ -34,6 +34,9 @@ class BusConfig(BaseModel):
     config_file: Path | None = None
     wait_for_router_s: float = Field(default=5.0, ge=0)
     role: BusRole = "service"
+    lockstep: bool = False
+    """Publish every key blocking, on one priority lane (env ``SURROGATE_LOCKSTEP=1``): what a
+    lockstep run needs so that each tick arrives after everything sent before it."""
 
     @field_validator("namespace")
     @classmethod
@@ -71,4 +74,5 @@ def bus_config_from_args(args: argparse.Namespace, role: BusRole = "service") ->
         namespace=args.namespace or os.environ.get("SURROGATE_NAMESPACE", DEFAULT_NAMESPACE),
         config_file=args.zenoh_config,
         role=role,
+        lockstep=os.environ.get("SURROGATE_LOCKSTEP", "") not in ("", "0"),
     )

@@ -7,14 +7,16 @@ Protocol (``docs/architecture.md#lockstep``):
   ``<ns>/lockstep/<name>/<period_ns>`` once its subscriptions exist;
 - the master publishes the tick's data, then ``sim/clock`` with ``lockstep: true``;
 - on each tick on its grid (:func:`on_grid`) the participant runs its loop body, which publishes
-  whatever it answers with, then sends ``lockstep/ack`` (lowest priority, after its outputs);
+  whatever it answers with, then sends ``lockstep/ack``;
 - the master, before it steps past a tick, waits until every participant on that tick has acked
   it, or until ``timeout_s`` of wall time has passed (logged, counted); a participant whose
   token vanishes (it stopped or crashed) is no longer waited for.
 
-Because the delivery of every session is in arrival order and the tick is the lowest-priority
-message, what a participant published before its ack reaches every other session before the next
-tick: each loop sees, at tick ``s``, exactly what was published in answer to the ticks before ``s``.
+Every session of a lockstep run publishes on one priority lane, blocking (``SURROGATE_LOCKSTEP=1``,
+:func:`services.bus.publisher_qos`), Zenoh keeps order within a lane, and each session delivers
+in arrival order (:mod:`services.delivery`). So what a participant published before its ack
+reaches every other session before the next tick: each loop sees, at tick ``s``, exactly what was
+published in answer to the ticks before ``s``, whatever the machine's load.
 """
 
 from __future__ import annotations

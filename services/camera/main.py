@@ -59,17 +59,25 @@ class CameraNode:
         self.last_stamp_ns = -1
         self.frames = 0
         self.failures = 0
+        self.missing = 0
 
-    def step(self) -> bool:
-        """Render and publish the newest state if it is new; returns whether a frame went out."""
+    def step(self, tick_ns: int | None = None) -> bool:
+        """Render and publish the newest state if it is new; returns whether a frame went out.
+        ``tick_ns``: the lockstep tick being answered (its state should be the newest)."""
         from services.camera.renderer import StateMismatch
 
         item = self.states.latest()
-        if item is None:
-            return False
-        state = item.message
-        assert isinstance(state, SimState)
-        if state.header.stamp_ns == self.last_stamp_ns:
+        state = item.message if item is not None else None
+        assert state is None or isinstance(state, SimState)
+        if tick_ns is not None and (state is None or state.header.stamp_ns != tick_ns):
+            self.missing += 1
+            log.warning(
+                "lockstep tick at %.3f s but the newest sim/state is from %s (%d so far)",
+                tick_ns * 1e-9,
+                "nothing" if state is None else f"{state.header.stamp_ns * 1e-9:.3f} s",
+                self.missing,
+            )
+        if state is None or state.header.stamp_ns == self.last_stamp_ns:
             return False
         self.last_stamp_ns = state.header.stamp_ns
         try:
@@ -120,8 +128,8 @@ def run(bus: Bus, cfg: CameraConfig, stop: threading.Event) -> None:
     node = CameraNode(bus, cfg)
     log.info("rendering sim/state at %g Hz, %dx%d", cfg.rate_hz, cfg.width, cfg.height)
     try:
-        for _ in ticks(bus, 1.0 / cfg.rate_hz, stop, participant=cfg.participant):
-            node.step()
+        for tick in ticks(bus, 1.0 / cfg.rate_hz, stop, participant=cfg.participant):
+            node.step(tick.stamp_ns if tick.lockstep else None)
     finally:
         log.info("%d frames rendered, %d states refused", node.frames, node.failures)
         node.close()

@@ -182,7 +182,9 @@ def session_spec(cfg: OnlineConfig, run_dir: Path) -> RunSpec:
     services["clock"] = services["clock"].model_copy(
         update={"ready": services["clock"].ready.model_copy(update={"token": "clock_source"})}
     )
-    return RunSpec(name=f"bci_online_seed{seed}", services=services, out_dir=run_dir, may_exit=("user",))
+    return RunSpec(
+        name=f"bci_online_seed{seed}", services=services, out_dir=run_dir, may_exit=("user",), lockstep=cfg.lockstep
+    )
 
 
 def calibrate_model(cfg: OnlineConfig, run_dir: Path) -> Path:

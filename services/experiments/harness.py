@@ -76,6 +76,8 @@ class RunSpec:
     """Services whose exit with status 0 is part of the run (the user finishing its script)."""
     env: dict[str, str] = field(default_factory=dict)
     wall_timeout_s: float = 3600.0
+    lockstep: bool = True
+    """Every service's bus in lockstep mode (``SURROGATE_LOCKSTEP=1``); the master needs ``--lockstep`` too."""
 
     @property
     def run_dir(self) -> Path:
@@ -128,6 +130,8 @@ def build_stack(spec: RunSpec) -> Stack:
         stop_last=True,
     )
     env = {"SURROGATE_LOG": "INFO", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl"), **spec.env}
+    if spec.lockstep:
+        env["SURROGATE_LOCKSTEP"] = "1"
     return Stack(
         name=spec.name,
         description=f"experiment run {spec.name}",
