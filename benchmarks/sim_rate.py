@@ -1,14 +1,29 @@
-"""How fast the simulator runs on this machine (one core).
+"""How fast the simulator runs on this machine, and how evenly its state leaves it.
+
+In one process (one core):
 
 - ``physics_rtf``: sim seconds per wall second, physics alone (free base, standing);
-- ``publish_rtf``: the service loop with everything but the camera (200 Hz joint states and wrist
-  wrenches, 100 Hz clock, 50 Hz tf/odom/truth, 10 Hz grasp), messages serialised onto an
-  in-memory bus;
-- ``camera_fps``: head camera frames per wall second at 640x480, RGB + depth rendered and both
-  images plus calibration serialised as published;
-- ``full_rtf``: the loop with the camera at 15 Hz of sim time as well.
+- ``publish_rtf``: the service loop without rendering (200 Hz joint states, wrist wrenches and
+  clock, 50 Hz tf/odom/truth, 10 Hz grasp, 15 Hz sim/state), serialised onto an in-memory bus;
+- ``camera_fps``: head camera frames per wall second at 640x480 (``surrogate camera``'s work:
+  render RGB + depth from a state, serialise both images and the calibration);
+- ``full_rtf``: the loop plus rendering every frame in the same thread (what one process doing
+  both would reach; the camera now has a process of its own).
 
-    python benchmarks/sim_rate.py [--seconds 5] [--json PATH]
+On the wire (real router, every part its own process):
+
+- ``joint_state_gap_ms_p50/p99/max``: wall-clock gaps between consecutive joint states at a
+  subscriber, the sim at ``--rtf 1`` with the camera on (``surrogate camera`` rendering at 15 Hz)
+  and a 200 Hz stand-in controller answering every state;
+- ``command_applied_next_tick``: the fraction of that controller's commands the sim applied at
+  the physics step right after the state they answer;
+- ``stalled_camera_subscriber``: the same with one more subscriber to the camera keys that is
+  stopped (SIGSTOP) for the whole run: joint-state rate and gap p99 against the run without;
+- ``lockstep_rtf``: sim seconds per wall second of ``sim --lockstep --rtf 0`` with four stand-in
+  200 Hz controllers answering every tick (camera off), and ``lockstep_rtf_camera`` with the
+  camera as a fifth participant.
+
+    python benchmarks/sim_rate.py [--seconds 5] [--wire-seconds 10] [--json PATH]
 """
 
 from __future__ import annotations
@@ -16,21 +31,29 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from contextlib import contextmanager
+from collections.abc import Iterator
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from services.memory_bus import MemoryBus
-from services.sim.config import SimConfig
-from services.sim.node import SimNode
-from services.sim.physics import Simulation
+from _bus_harness import REPO, RESULTS, child_env, router, surrogate
 
-DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "sim_rate.json"
+DEFAULT_JSON = RESULTS / "sim_rate.json"
+CONTROLLERS = ("head", "torso", "left_arm", "right_arm")
 
 
+# -- one process ------------------------------------------------------------------------------------
 def physics_rtf(seconds: float) -> float:
+    from services.sim.physics import Simulation
+
     sim = Simulation()
     n = round(seconds / sim.timestep_s)
     t0 = time.perf_counter()
@@ -38,61 +61,240 @@ def physics_rtf(seconds: float) -> float:
     return sim.time_s / (time.perf_counter() - t0)
 
 
-def loop_rtf(seconds: float, camera: bool) -> tuple[float, SimNode]:
-    bus = MemoryBus()
-    node = SimNode(bus, SimConfig(rtf=0.0, camera=camera))
-    if node.camera is not None:
-        node.camera.render(node.sim.data)  # the first frame uploads textures: not part of the rate
+def loop_rtf(seconds: float, render: bool) -> float:
+    from services.camera.main import CameraConfig, CameraNode
+    from services.memory_bus import MemoryBus, MemoryNetwork
+    from services.sim.config import SimConfig
+    from services.sim.node import SimNode
+
+    network = MemoryNetwork()
+    node = SimNode(MemoryBus(network, role="evaluator"), SimConfig(rtf=0.0))
+    camera = CameraNode(MemoryBus(network), CameraConfig()) if render else None
+    node.publish_due()
+    if camera is not None:
+        camera.step()  # the first frame uploads textures: not part of the rate
     n = round(seconds / node.sim.timestep_s)
     t0 = time.perf_counter()
     for _ in range(n):
         node.tick()
-        bus.network.log.clear()
+        if camera is not None:
+            camera.step()
+        network.log.clear()
     rate = node.sim.time_s / (time.perf_counter() - t0)
     node.close()
-    return rate, node
+    if camera is not None:
+        camera.close()
+    return rate
 
 
 def camera_fps(frames: int) -> float:
-    bus = MemoryBus()
-    node = SimNode(bus, SimConfig(rtf=0.0, camera=True))
-    node.publish_camera(0)
-    t0 = time.perf_counter()
+    from services.camera.main import CameraConfig, CameraNode
+    from services.memory_bus import MemoryBus, MemoryNetwork
+    from services.sim.config import SimConfig
+    from services.sim.node import SimNode
+
+    network = MemoryNetwork()
+    node = SimNode(MemoryBus(network, role="evaluator"), SimConfig(rtf=0.0))
+    camera = CameraNode(MemoryBus(network), CameraConfig())
+    node.publish_due()
+    camera.step()
+    elapsed = 0.0
     for _ in range(frames):
-        node.sim.step(26)  # ~1/15 s of physics between frames, not timed separately
-        node.publish_camera(node.sim.time_ns)
-        bus.network.log.clear()
-    fps = frames / (time.perf_counter() - t0)
+        while not node.tick() or node.sim.time_ns % node.render_period_ns >= node.state_period_ns:
+            pass  # to the next sim/state
+        t0 = time.perf_counter()
+        assert camera.step()
+        elapsed += time.perf_counter() - t0
+        network.log.clear()
     node.close()
-    return fps
+    camera.close()
+    return frames / elapsed
+
+
+# -- on the wire -----------------------------------------------------------------------------------
+@contextmanager
+def processes(endpoint: str, commands: dict[str, list[str]], log_dir: Path, env: dict[str, str]) -> Iterator[dict[str, subprocess.Popen[bytes]]]:
+    procs = {}
+    try:
+        for name, argv in commands.items():
+            with open(log_dir / f"{name}.log", "wb") as out:
+                procs[name] = subprocess.Popen(argv, cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT)
+        yield procs
+    finally:
+        for proc in reversed(list(procs.values())):
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGCONT)
+                proc.terminate()
+        for proc in procs.values():
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+def probe(out: Path, seconds: float) -> None:
+    """A subscriber process: wall receive times [ns] of joint states for ``seconds`` after the first."""
+    from services.bus import open_bus
+    from services.config import BusConfig
+
+    arrivals: list[int] = []
+    with open_bus(BusConfig(connect=(os.environ["SURROGATE_CONNECT"],), wait_for_router_s=30)) as bus:
+        sub = bus.subscribe("sim/joint_states", callback=lambda item: arrivals.append(item.receive_ns))
+        undeclare = bus.declare_alive("bench_probe")
+        deadline = time.monotonic() + 120
+        while not arrivals and time.monotonic() < deadline:
+            time.sleep(0.01)
+        time.sleep(seconds)
+        sub.close()
+        undeclare()
+    out.write_text(json.dumps(arrivals))
+
+
+def stalled(key_names: list[str]) -> None:
+    """A subscriber to the camera keys; the benchmark stops it with SIGSTOP once it is up."""
+    from services.bus import open_bus
+    from services.config import BusConfig
+
+    with open_bus(BusConfig(connect=(os.environ["SURROGATE_CONNECT"],), wait_for_router_s=30)) as bus:
+        subs = [bus.subscribe(name) for name in key_names]
+        undeclare = bus.declare_alive("bench_stalled")
+        signal.sigwait([signal.SIGTERM])
+        undeclare()
+        for sub in subs:
+            sub.close()
+
+
+def wait_for_token(endpoint: str, name: str, timeout_s: float = 120.0) -> None:
+    from services.bus import open_bus
+    from services.config import BusConfig
+
+    with open_bus(BusConfig(connect=(endpoint,), wait_for_router_s=30)) as bus:
+        deadline = time.monotonic() + timeout_s
+        while name not in bus.alive_services(timeout=0.5):
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"{name} did not come up")
+
+
+def real_time_run(seconds: float, stall: bool, tmp: Path) -> dict[str, float]:
+    """Sim at rtf 1, camera on, a stand-in controller, a probe (and a stopped camera subscriber)."""
+    with router() as endpoint:
+        env = child_env(endpoint)
+        stats = tmp / f"sim_stats_{stall}.json"
+        arrivals = tmp / f"arrivals_{stall}.json"
+        me = [sys.executable, str(Path(__file__).resolve())]
+        commands = {
+            "camera": surrogate("camera"),
+            "standin": [sys.executable, "-m", "services.experiments.standin_controller", "--group", "head"],
+        }
+        if stall:
+            commands["stalled"] = [*me, "--role", "stalled"]
+        with processes(endpoint, commands, tmp, env) as procs:
+            if stall:
+                wait_for_token(endpoint, "bench_stalled")
+                procs["stalled"].send_signal(signal.SIGSTOP)
+            wait_for_token(endpoint, "camera")
+            wait_for_token(endpoint, "standin_head")
+            sim = surrogate("sim", "--rtf", "1", "--duration-s", str(seconds + 8), "--stats-out", str(stats))
+            with processes(endpoint, {"sim": sim, "probe": [*me, "--role", "probe", "--out", str(arrivals),
+                                                             "--seconds", str(seconds)]}, tmp, env) as inner:  # fmt: skip
+                inner["probe"].wait(timeout=seconds + 180)
+                inner["sim"].wait(timeout=seconds + 180)
+    times = json.loads(arrivals.read_text())
+    gaps = [(b - a) * 1e-6 for a, b in zip(times, times[1:], strict=False)]
+    sim_stats = json.loads(stats.read_text())
+    q = statistics.quantiles(gaps, n=100)
+    return {
+        "joint_state_gap_ms_p50": round(statistics.median(gaps), 3),
+        "joint_state_gap_ms_p99": round(q[98], 3),
+        "joint_state_gap_ms_max": round(max(gaps), 3),
+        "joint_state_rate_hz": round(len(gaps) / ((times[-1] - times[0]) * 1e-9), 1),
+        "command_applied_next_tick": round(float(sim_stats["command_applied_next_step"] or 0.0), 4),
+        "joint_commands": sim_stats["joint_commands"],
+        "samples": len(gaps),
+    }
+
+
+def lockstep_run(seconds: float, camera: bool, tmp: Path) -> dict[str, object]:
+    names = [f"standin_{g}" for g in CONTROLLERS] + (["camera"] if camera else [])
+    with router() as endpoint:
+        env = {**child_env(endpoint), "SURROGATE_LOCKSTEP": "1"}
+        stats = tmp / f"lockstep_{camera}.json"
+        commands = {
+            f"standin_{g}": [sys.executable, "-m", "services.experiments.standin_controller", "--group", g]
+            for g in CONTROLLERS
+        }
+        if camera:
+            commands["camera"] = surrogate("camera")
+        sim = ["sim", "--lockstep", "--lockstep-wait-for", ",".join(names), "--rtf", "0"]
+        sim += ["--duration-s", str(seconds), "--stats-out", str(stats)] + ([] if camera else ["--no-camera"])
+        with processes(endpoint, commands, tmp, env), processes(endpoint, {"sim": surrogate(*sim)}, tmp, env) as p:
+            p["sim"].wait(timeout=600)
+    result: dict[str, object] = json.loads(stats.read_text())
+    return result
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--seconds", type=float, default=5.0, help="sim seconds per measurement")
-    parser.add_argument("--repeats", type=int, default=3, help="repeats; medians are reported")
+    parser.add_argument("--seconds", type=float, default=5.0, help="sim seconds per in-process measurement")
+    parser.add_argument("--repeats", type=int, default=3, help="repeats of the in-process figures; medians reported")
     parser.add_argument("--frames", type=int, default=30, help="camera frames per measurement")
-    parser.add_argument(
-        "--json", type=Path, default=DEFAULT_JSON, help=f"where to write the figures (default {DEFAULT_JSON})"
-    )
+    parser.add_argument("--wire-seconds", type=float, default=10.0, help="seconds of the on-the-wire runs")
+    parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help=f"where to write the figures ({DEFAULT_JSON})")
+    parser.add_argument("--role", choices=["bench", "probe", "stalled"], default="bench", help=argparse.SUPPRESS)
+    parser.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.role == "probe":
+        probe(args.out, args.seconds)
+        return 0
+    if args.role == "stalled":
+        stalled(["sim/camera/rgb", "sim/camera/depth"])
+        return 0
     runs: dict[str, list[float]] = {"physics_rtf": [], "publish_rtf": [], "camera_fps": [], "full_rtf": []}
-    for _ in range(args.repeats):
+    for i in range(args.repeats):
+        print(f"in-process figures, run {i + 1}/{args.repeats} ...", flush=True)
         runs["physics_rtf"].append(physics_rtf(args.seconds))
-        runs["publish_rtf"].append(loop_rtf(args.seconds, camera=False)[0])
+        runs["publish_rtf"].append(loop_rtf(args.seconds, render=False))
         runs["camera_fps"].append(camera_fps(args.frames))
-        runs["full_rtf"].append(loop_rtf(min(args.seconds, 2.0), camera=True)[0])
+        runs["full_rtf"].append(loop_rtf(min(args.seconds, 2.0), render=True))
     medians = {k: round(statistics.median(v), 3) for k, v in runs.items()}
-    targets = {"physics_rtf": 2.0, "publish_rtf": 2.0, "camera_fps": 15.0}
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        print(f"on the wire: sim at rtf 1 with camera and a 200 Hz controller, {args.wire_seconds:g} s ...", flush=True)
+        wire = real_time_run(args.wire_seconds, stall=False, tmp=tmp)
+        print("... again with a stopped subscriber on the camera keys", flush=True)
+        wire_stalled = real_time_run(args.wire_seconds, stall=True, tmp=tmp)
+        print("lockstep: sim + four 200 Hz stand-in controllers, as fast as they go ...", flush=True)
+        lock = lockstep_run(args.seconds, camera=False, tmp=tmp)
+        print("... and with the camera as a fifth participant", flush=True)
+        lock_camera = lockstep_run(args.seconds, camera=True, tmp=tmp)
     figures: dict[str, object] = {
         **medians,
-        "targets": targets,
+        **{k: v for k, v in wire.items() if k != "samples"},
+        "lockstep_rtf": round(float(lock["real_time_factor"]), 3),  # type: ignore[arg-type]
+        "lockstep_rtf_camera": round(float(lock_camera["real_time_factor"]), 3),  # type: ignore[arg-type]
+        "lockstep_timeouts": {"controllers": lock["lockstep"], "with_camera": lock_camera["lockstep"]},
+        "stalled_camera_subscriber": {
+            **{k: v for k, v in wire_stalled.items() if k != "samples"},
+            "rate_ratio": round(wire_stalled["joint_state_rate_hz"] / wire["joint_state_rate_hz"], 3),
+            "gap_p99_ratio": round(wire_stalled["joint_state_gap_ms_p99"] / wire["joint_state_gap_ms_p99"], 3),
+        },
+        "targets": {"joint_state_gap_ms_p99": 7.5, "command_applied_next_tick": 0.99, "stalled_ratio_within": 0.1},
         "runs": {k: [round(x, 3) for x in v] for k, v in runs.items()},
-        "machine_note": "2 shared cores, Mesa software rendering (EGL); medians of the runs",
+        "machine_note": "2 shared cores, Mesa software rendering (EGL); in-process figures are medians of the runs",
     }
-    print(f"{'figure':<14}{'median':>10}{'target':>10}   runs")
-    for key, values in runs.items():
-        print(f"{key:<14}{medians[key]:>10}{targets.get(key, '')!s:>10}   {[round(x, 3) for x in values]}")
+    print(f"\n{'figure':<28}{'value':>12}{'target':>10}")
+    for key in ("physics_rtf", "publish_rtf", "camera_fps", "full_rtf"):
+        print(f"{key:<28}{medians[key]:>12}")
+    for key, target in (("joint_state_gap_ms_p50", ""), ("joint_state_gap_ms_p99", "<= 7.5"),
+                        ("joint_state_gap_ms_max", ""), ("joint_state_rate_hz", ""),
+                        ("command_applied_next_tick", ">= 0.99")):  # fmt: skip
+        print(f"{key:<28}{wire[key]:>12}{target:>10}")
+    stall = figures["stalled_camera_subscriber"]
+    assert isinstance(stall, dict)
+    print(f"{'stalled: rate ratio':<28}{stall['rate_ratio']:>12}{'0.9-1.1':>10}")
+    print(f"{'stalled: gap p99 ratio':<28}{stall['gap_p99_ratio']:>12}{'<= 1.1':>10}")
+    print(f"{'lockstep_rtf':<28}{figures['lockstep_rtf']:>12}")
+    print(f"{'lockstep_rtf_camera':<28}{figures['lockstep_rtf_camera']:>12}")
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(figures, indent=2) + "\n")
     print(f"wrote {args.json}")

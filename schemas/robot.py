@@ -15,9 +15,10 @@ HANDS: tuple[Hand, ...] = ("left", "right")
 
 
 class Clock(Stamped):
-    """The simulator's clock: ``header.stamp_ns`` *is* sim time. Published every physics period
-    that carries a state (200 Hz), right after that period's joint states, so a service that
-    loops on the clock (``services.ticks``) reads the state of the same instant."""
+    """The simulator's clock: ``header.stamp_ns`` *is* sim time. Published every 5 ms (200 Hz),
+    right after that instant's joint states, wrenches and ``sim/state``, so a service that loops on
+    the clock (``services.ticks``) reads the state of the same instant; transforms, odometry,
+    ground truth and grasp states of that instant follow the clock."""
 
     real_time_factor: Annotated[float, Field(gt=0)] = 1.0
     """Target pace of sim time against wall time (``--rtf``; in lockstep the most it may go)."""

@@ -40,6 +40,9 @@ class SimConfig(BaseModel):
     lockstep_start_timeout_s: float = Field(
         default=120.0, gt=0, description="wall seconds to wait for --lockstep-wait-for before giving up"
     )
+    stats_out: str = Field(
+        default="", description="write the run's statistics (command lag, lockstep waits) as JSON here at exit"
+    )
     duration_s: float = Field(
         default=0.0, ge=0.0, description="stop after this much sim time [s]; 0 = run until stopped"
     )

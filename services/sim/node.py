@@ -13,50 +13,31 @@ every participant due at that tick has answered before it applies their commands
 
 from __future__ import annotations
 
+import json
 import logging
 import queue
 import threading
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
-import mujoco
-import numpy as np
-
-from schemas.base import Message, Pose, Quaternion, Vector3
-from schemas.foxglove import FrameTransform, FrameTransforms, PoseInFrame, Time
-from schemas.registry import TRUTH_ENTITIES
+from schemas.base import Message
 from schemas.robot import (
     HANDS,
     BaseVelocity,
-    Clock,
     GraspCommand,
-    GraspState,
     JointCommand,
-    JointState,
-    Odometry,
-    SimState,
-    Wrench,
 )
-from services.bus_api import Bus, Publisher
+from services.bus_api import Bus
 from services.lockstep import LockstepGate, on_grid
-from services.sim.camera import MUJOCO_TO_OPTICAL
 from services.sim.commands import check_joint_command, clamp_base_velocity
 from services.sim.config import SimConfig
-from services.sim.frames import (
-    BASE_FRAME,
-    ODOM_FRAME,
-    WORLD_FRAME,
-    PoseXyzw,
-    planar_odometry,
-    robot_frames,
-    truth_poses,
-)
 from services.sim.grasp import ContactGrasp
+from services.sim.outputs import SimOutputs
 from services.sim.pacing import Pacer
 from services.sim.physics import Simulation
 from services.sim.wrench import WristWrench
 from services.subscription import RateLimitedLog, Received
-from sim.robot import CAMERA_NAME
 from sim.scene import SceneConfig
 
 
@@ -65,16 +46,6 @@ class LockstepStartError(RuntimeError):
 
 
 log = logging.getLogger("surrogate.sim")
-
-
-def _pose(p: PoseXyzw) -> Pose:
-    x, y, z = (float(v) for v in p.position)
-    qx, qy, qz, qw = (float(v) for v in p.quaternion)
-    return Pose(position=Vector3(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))
-
-
-def _vec(v: np.ndarray) -> Vector3:
-    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
 
 @dataclass
@@ -110,23 +81,11 @@ class SimNode:
         m = self.sim.model
         self.grasps = {h: ContactGrasp(m, h, cfg.grasp_force_threshold_n) for h in HANDS}
         self.wrenches = {h: WristWrench(m, h) for h in HANDS}
-        self._camera_id = m.camera(CAMERA_NAME).id
         self._commands: queue.SimpleQueue[Received[Message]] = queue.SimpleQueue()
         self._warn = RateLimitedLog(log, logging.WARNING)
         self.rejected = 0
         self.clamped = 0
-        self._pub: dict[str, Publisher[Message]] = {
-            "clock": bus.publisher("sim/clock"),
-            "state": bus.publisher("sim/state"),
-            "joints": bus.publisher("sim/joint_states"),
-            "tf": bus.publisher("sim/tf"),
-            "odom": bus.publisher("sim/odom"),
-        }
-        for h in HANDS:
-            self._pub[f"wrench_{h}"] = bus.publisher("sim/wrench/{hand}", h)
-            self._pub[f"grasp_{h}"] = bus.publisher("sim/grasp/{hand}", h)
-        for entity in TRUTH_ENTITIES:
-            self._pub[f"truth_{entity}"] = bus.publisher("truth/{entity}", entity)
+        self.outputs = SimOutputs(bus, self.sim, self.scene, self.grasps, self.wrenches)
         self._subs = [
             bus.subscribe("cmd/joints/{group}", callback=self._commands.put),
             bus.subscribe("cmd/base_velocity", callback=self._commands.put),
@@ -196,103 +155,21 @@ class SimNode:
         now_s, stamp = self.sim.time_s, self.sim.time_ns
         s = self._schedules
         state_tick = s["state"].due(now_s)
+        out = self.outputs
         if state_tick:
-            self.publish_state(stamp)
+            out.publish_state(stamp)
             self.stats["states"] += 1
+            if self.cfg.camera and on_grid(stamp, self.render_period_ns, self.state_period_ns):
+                out.publish_render_state(stamp)
+            # the tick goes out right after what a loop on it reads (joints, wrenches, sim/state), so
+            # a 200 Hz controller can answer before the next physics step; transforms, truth and
+            # grasp states follow and are read on the next tick
+            out.publish_clock(stamp, self.cfg.rtf or 1.0, self.gate is not None)
         if s["tf"].due(now_s):
-            self.publish_frames(stamp)
+            out.publish_frames(stamp)
         if s["grasp"].due(now_s):
-            for h in HANDS:
-                pub = self._pub[f"grasp_{h}"]
-                pub.publish(GraspState(header=pub.header(stamp, h), hand=h, holding=self.grasps[h].holding))
-        if state_tick and self.cfg.camera and on_grid(stamp, self.render_period_ns, self.state_period_ns):
-            self.publish_render_state(stamp)
-        if state_tick:
-            pub = self._pub["clock"]
-            rtf = self.cfg.rtf or 1.0
-            pub.publish(Clock(header=pub.header(stamp), real_time_factor=rtf, lockstep=self.gate is not None))
+            out.publish_grasps(stamp)
         return state_tick
-
-    def publish_render_state(self, stamp: int) -> None:
-        """``sim/state`` for ``surrogate camera``: qpos and the camera's twist (motion blur)."""
-        m, d = self.sim.model, self.sim.data
-        twist = np.zeros(6)  # [angular, linear] in MuJoCo's camera frame (x right, y up, z back)
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_CAMERA, self._camera_id, twist, 1)
-        pub = self._pub["state"]
-        pub.publish(
-            SimState(
-                header=pub.header(stamp, WORLD_FRAME),
-                scene=self.scene.model_dump(),  # type: ignore[arg-type]
-                nq=int(m.nq),
-                qpos=d.qpos.tolist(),
-                head_velocity_radps=(MUJOCO_TO_OPTICAL @ twist[:3]).tolist(),
-                head_linear_velocity_mps=(MUJOCO_TO_OPTICAL @ twist[3:]).tolist(),
-            )
-        )
-
-    def publish_state(self, stamp: int) -> None:
-        j = self.sim.joints()
-        pub = self._pub["joints"]
-        pub.publish(
-            JointState(
-                header=pub.header(stamp, BASE_FRAME),
-                name=list(self.sim.joint_names),
-                position=j.position.tolist(),
-                velocity=j.velocity.tolist(),
-                effort=j.effort.tolist(),
-            )
-        )
-        for h in HANDS:
-            reader = self.wrenches[h]
-            force, torque = reader.external(self.sim.data)
-            pub = self._pub[f"wrench_{h}"]
-            pub.publish(
-                Wrench(header=pub.header(stamp, reader.frame_id), hand=h, force=_vec(force), torque=_vec(torque))
-            )
-
-    def odometry(self) -> tuple[PoseXyzw, float, float]:
-        """Base pose in ``odom`` and unicycle twist (v [m/s], ω [rad/s]); the free base does not
-        walk, so its odometry stays at the start."""
-        if not self.sim.planar:
-            return PoseXyzw(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0])), 0.0, 0.0
-        dx, dy, dyaw = self.sim.base_pose_planar()
-        vel = self.sim.base_velocity_planar()
-        heading = self.cfg.robot_yaw + dyaw
-        v = float(np.cos(heading) * vel[0] + np.sin(heading) * vel[1])
-        return planar_odometry(self.cfg.robot_yaw, dx, dy, dyaw), v, float(vel[2])
-
-    def publish_frames(self, stamp: int) -> None:
-        m, d = self.sim.model, self.sim.data
-        t = Time.from_ns(stamp)
-        odom, v, w = self.odometry()
-        transforms = [
-            FrameTransform(
-                timestamp=t,
-                parent_frame_id=ODOM_FRAME,
-                child_frame_id=BASE_FRAME,
-                translation=_pose(odom).position,
-                rotation=_pose(odom).orientation,
-            )
-        ]
-        for frame, pose in robot_frames(m, d).items():
-            p = _pose(pose)
-            transforms.append(
-                FrameTransform(
-                    timestamp=t,
-                    parent_frame_id=BASE_FRAME,
-                    child_frame_id=frame,
-                    translation=p.position,
-                    rotation=p.orientation,
-                )
-            )
-        pub = self._pub["tf"]
-        pub.publish(FrameTransforms(header=pub.header(stamp), transforms=transforms))
-        pub = self._pub["odom"]
-        pub.publish(Odometry(header=pub.header(stamp, ODOM_FRAME), pose=_pose(odom), linear_mps=v, angular_radps=w))
-        for entity, pose in truth_poses(m, d).items():
-            pub = self._pub[f"truth_{entity}"]
-            header = pub.header(stamp, WORLD_FRAME)
-            pub.publish(PoseInFrame(**PoseInFrame.stamp_fields(header), pose=_pose(pose)))  # type: ignore[arg-type]
 
     # -- loop ------------------------------------------------------------------------------
     def tick(self) -> bool:
@@ -330,6 +207,28 @@ class SimNode:
                 f"(present: {sorted(self.gate.participants)})"
             )
 
+    def statistics(self, wall_s: float) -> dict[str, object]:
+        """What the run did: steps, sim and wall time, command lag, lockstep waits."""
+        lags = self.command_lag_steps
+        n = sum(lags.values())
+        return {
+            "steps": self.stats["steps"],
+            "sim_s": self.sim.time_s,
+            "wall_s": wall_s,
+            "real_time_factor": self.sim.time_s / wall_s if wall_s > 0 else 0.0,
+            "joint_commands": n,
+            "command_lag_steps": {str(k): v for k, v in sorted(lags.items())},
+            "command_applied_next_step": lags.get(0, 0) / n if n else None,
+            "lockstep": None
+            if self.gate is None
+            else {
+                "ticks": self.gate.waits,
+                "wait_s": self.stats["lockstep_wait_s"],
+                "timeouts": dict(self.gate.timeouts),
+                "participants": dict(self.gate.participants),
+            },
+        }
+
     def run(self, stop: threading.Event) -> None:
         pacer = Pacer(self.cfg.rtf)
         log.info(
@@ -341,6 +240,7 @@ class SimNode:
             f", lockstep (timeout {self.cfg.lockstep_timeout_s:g} s)" if self.gate else "",
         )
         self.start_lockstep(stop)
+        wall_start = time.perf_counter()
         if self.publish_due():
             self._answered(stop)
         while not stop.is_set():
@@ -349,14 +249,16 @@ class SimNode:
             if self.tick():
                 self._answered(stop)
             pacer.wait(self.sim.time_s)
+        stats = self.statistics(time.perf_counter() - wall_start)
         if self.gate is not None:
-            timeouts = dict(self.gate.timeouts)
             log.info(
                 "lockstep: %d ticks, %.1f s waiting, timeouts %s",
                 self.gate.waits,
                 self.stats["lockstep_wait_s"],
-                timeouts or "none",
+                dict(self.gate.timeouts) or "none",
             )
+        if self.cfg.stats_out:
+            Path(self.cfg.stats_out).write_text(json.dumps(stats, indent=1) + "\n")
 
     def close(self) -> None:
         for sub in self._subs:
