@@ -105,6 +105,7 @@ def apply_camera_noise(
     incidence = incidence_angles(true_depth, k)
     shadow = projector_shadow(true_depth, float(k[0, 0]), cfg.projector_baseline_m)
     edges = depth_edges(true_depth, cfg.edge_jump_m)
+    incidence[edges] = 0.0  # no normal across a depth jump: the edge model decides these pixels
     maps = sensor_sampling_maps(true_depth.shape, cfg, rng)
     sampled_depth = resample(true_depth, maps)
     sampled_incidence = resample(incidence, maps, fill=float(np.pi / 2))

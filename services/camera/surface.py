@@ -30,7 +30,7 @@ def surface_normals(depth: np.ndarray, camera_matrix: np.ndarray) -> np.ndarray:
     """Unit normals (H, W, 3) of the surface seen in ``depth`` (H, W) [m], facing the camera.
 
     Central differences of the back-projected points along u and v, crossed; pixels whose
-    neighbours have no reading (and the image border) get a zero normal.
+    neighbours have no reading get a zero normal; the border takes its inner neighbour's.
     """
     z = np.where(np.isfinite(depth) & (depth > 0), depth, 0.0).astype(np.float32)
     x, y = pixel_rays(camera_matrix, *z.shape)
@@ -56,13 +56,17 @@ def surface_normals(depth: np.ndarray, camera_matrix: np.ndarray) -> np.ndarray:
     facing = nx * x + ny * y + nz
     sign = np.where(facing > 0, np.float32(-1.0), np.float32(1.0))
     scale = np.where(ok, sign / np.where(ok, norm, 1.0), 0.0).astype(np.float32)
-    return np.stack([nx * scale, ny * scale, nz * scale], axis=-1)
+    normals = np.stack([nx * scale, ny * scale, nz * scale], axis=-1)
+    normals[0], normals[-1] = normals[1], normals[-2]
+    normals[:, 0], normals[:, -1] = normals[:, 1], normals[:, -2]
+    normals[~valid] = 0.0
+    return normals
 
 
 def incidence_angles(depth: np.ndarray, camera_matrix: np.ndarray) -> np.ndarray:
     """Angle (H, W) [rad] between each pixel's viewing ray and the surface normal (0 = head-on).
 
-    Pixels without a normal (no reading, image border) get π/2 (grazing).
+    Pixels without a normal (no reading, or a neighbour without one) get π/2 (grazing).
     """
     normals = surface_normals(depth, camera_matrix)
     x, y = pixel_rays(camera_matrix, *depth.shape)
