@@ -74,11 +74,19 @@ def quad_pixels(corners_px: np.ndarray, shape: tuple[int, int], shrink: float) -
 
 def fit_plane(points_m: np.ndarray, outlier_sigmas: float = 3.0, iterations: int = 3) -> PlaneFit:
     """Least-squares plane through ``points_m`` (n, 3) [m], n ≥ 3, refitted ``iterations`` times
-    without the points farther than ``outlier_sigmas`` robust σ (median absolute deviation)."""
+    without the points farther than ``outlier_sigmas`` robust σ (median absolute deviation).
+
+    The first fit already leaves out points far in depth from the median (another surface
+    seen through or in front of the marker, e.g. a hand): ``|z − median z| > outlier_sigmas``
+    robust σ of z, at least 1 cm.
+    """
     points = np.asarray(points_m, float)
     if points.ndim != 2 or points.shape[1] != 3 or len(points) < 3:
         raise ValueError(f"fit_plane needs (n >= 3, 3) points, got shape {points.shape}")
-    inliers = np.ones(len(points), bool)
+    depth_offset = np.abs(points[:, 2] - np.median(points[:, 2]))
+    inliers = depth_offset <= max(outlier_sigmas * MAD_TO_SIGMA * float(np.median(depth_offset)), 0.01)
+    if inliers.sum() < 3:
+        inliers = np.ones(len(points), bool)
     for _ in range(iterations + 1):
         selected = points[inliers]
         centroid = selected.mean(axis=0)
