@@ -7,6 +7,7 @@ import logging
 
 import numpy as np
 import pytest
+from vision_synthetic import INTRINSICS, marker_pose, render_marker
 
 from services.sim.camera import Intrinsics
 from services.vision.depth_refine import fit_plane, intersect_ray, quad_centre
@@ -15,7 +16,6 @@ from services.vision.markers import MarkerConfig, MarkerDetector
 from services.vision.pose_ambiguity import PoseCandidate, resolve_ambiguity
 from services.vision.user_head import HEAD_IN_MARKER_M, MOUTH_IN_MARKER_M, head_position, offset_covariance
 from sim.textures import HMD_MARKER_ID
-from vision_synthetic import INTRINSICS, marker_pose, render_marker
 
 POSES = [
     (0.8, (0.0, 0.0, 0.0), (0.0, 0.0)),
