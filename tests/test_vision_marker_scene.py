@@ -68,3 +68,23 @@ def test_noise_off_evaluation_is_deterministic_and_exact() -> None:
     first, second = evaluate_markers(cfg).summary(), evaluate_markers(cfg).summary()
     assert first == second
     assert first["marker"]["p95_mm"] < 1.0
+
+
+def test_camera_motion_of_a_turning_base_is_a_turn_about_optical_y() -> None:
+    """The planar base turning left at ω about world z (up): the level camera turns at −ω about
+    its optical y (down) and, being ahead of the turning axis, moves to its left (−x)."""
+    import mujoco
+
+    from services.camera.camera_motion import optical_camera_motion
+
+    scene = MarkerScene()
+    try:
+        scene.set_pose((0.0, 0.0), 0.0, {})
+        scene.data.qvel[:] = 0.0
+        scene.data.qvel[scene.model.jnt_dofadr[scene.model.joint("base_yaw").id]] = 0.5
+        mujoco.mj_forward(scene.model, scene.data)
+        motion = optical_camera_motion(scene.model, scene.data)
+        assert np.allclose(motion.angular_radps, [0.0, -0.5, 0.0], atol=1e-6)
+        assert motion.linear_mps[0] < 0 and abs(motion.linear_mps[1]) < 1e-6
+    finally:
+        scene.close()

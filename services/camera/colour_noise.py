@@ -18,8 +18,13 @@ def colour_noise_std_dn(signal_dn: np.ndarray, shot_noise_dn: float, read_noise_
 def add_colour_noise(
     rgb: np.ndarray, shot_noise_dn: float, read_noise_dn: float, rng: np.random.Generator
 ) -> np.ndarray:
-    """``rgb`` (H, W, 3) [DN, uint8 or float] with shot and read noise, rounded to uint8."""
-    signal = rgb.astype(np.float32)
-    sigma = colour_noise_std_dn(signal, shot_noise_dn, read_noise_dn)
-    noisy = signal + sigma * rng.standard_normal(signal.shape, dtype=np.float32)
-    return np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
+    """``rgb`` (H, W, 3) [DN, uint8 or float] with shot and read noise, rounded to uint8.
+
+    σ is looked up per 8-bit level (a float input, e.g. a blurred image, is rounded first).
+    """
+    levels = rgb if rgb.dtype == np.uint8 else np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
+    sigma_of_level = colour_noise_std_dn(np.arange(256, dtype=np.float32), shot_noise_dn, read_noise_dn)
+    noise = rng.standard_normal(levels.shape, dtype=np.float32)
+    noise *= sigma_of_level.astype(np.float32)[levels]
+    noise += rgb
+    return np.clip(np.rint(noise), 0, 255).astype(np.uint8)

@@ -52,7 +52,7 @@ def motion_blur(
     [0, 255]. One sample per pixel of the longest streak, at most ``max_samples``; no motion or
     no exposure returns the image unchanged (as float32)."""
     image = rgb.astype(np.float32)
-    if exposure_s <= 0:
+    if exposure_s <= 0 or not (np.any(linear_mps) or np.any(angular_radps)):
         return image
     u_dot, v_dot = image_motion_px_per_s(depth_m, camera_matrix, linear_mps, angular_radps)
     streak_px = float(np.max(np.hypot(u_dot, v_dot))) * exposure_s

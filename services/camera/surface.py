@@ -26,51 +26,69 @@ def back_project(depth: np.ndarray, camera_matrix: np.ndarray) -> np.ndarray:
     return np.stack([x * depth, y * depth, depth], axis=-1)
 
 
+def _depth_gradients(depth: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Valid depth (H, W) [m] (0 = none), and its central differences per pixel along u and v."""
+    z = np.where(np.isfinite(depth) & (depth > 0), depth, 0.0).astype(np.float32)
+    dz_du = np.zeros_like(z)
+    dz_dv = np.zeros_like(z)
+    dz_du[:, 1:-1] = (z[:, 2:] - z[:, :-2]) * np.float32(0.5)
+    dz_dv[1:-1, :] = (z[2:, :] - z[:-2, :]) * np.float32(0.5)
+    # the border: one-sided differences
+    dz_du[:, 0], dz_du[:, -1] = z[:, 1] - z[:, 0], z[:, -1] - z[:, -2]
+    dz_dv[0, :], dz_dv[-1, :] = z[1, :] - z[0, :], z[-1, :] - z[-2, :]
+    return z, dz_du, dz_dv
+
+
+def _has_normal(z: np.ndarray) -> np.ndarray:
+    """Pixels (H, W, bool) whose 4-neighbours (within the image) all have a reading."""
+    valid = z > 0
+    ok = valid.copy()
+    ok[:, 1:] &= valid[:, :-1]
+    ok[:, :-1] &= valid[:, 1:]
+    ok[1:, :] &= valid[:-1, :]
+    ok[:-1, :] &= valid[1:, :]
+    return ok
+
+
+def _unnormalised_normals(depth: np.ndarray, camera_matrix: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``(z, nx, ny, nz, ok)``: the camera-facing normal ``∂P/∂v × ∂P/∂u`` scaled by ``fx·fy/Z``.
+
+    For ``P = Z·(x, y, 1)`` with ``x = (u − cx)/fx``, ``y = (v − cy)/fy`` this is
+    ``(fx·Z_u, fy·Z_v, −((u − cx)·Z_u + (v − cy)·Z_v + Z))``: two gradient images, no cross
+    products; its dot product with the viewing ray ``(x, y, 1)`` is ``−Z`` (it faces the camera).
+    """
+    z, dz_du, dz_dv = _depth_gradients(depth)
+    fx, fy, cx, cy = (
+        np.float32(v) for v in (camera_matrix[0, 0], camera_matrix[1, 1], camera_matrix[0, 2], camera_matrix[1, 2])
+    )
+    height, width = z.shape
+    u = np.arange(width, dtype=np.float32)[None, :] - cx
+    v = np.arange(height, dtype=np.float32)[:, None] - cy
+    nx, ny = fx * dz_du, fy * dz_dv
+    nz = -(u * dz_du + v * dz_dv + z)
+    return z, nx, ny, nz, _has_normal(z)
+
+
 def surface_normals(depth: np.ndarray, camera_matrix: np.ndarray) -> np.ndarray:
     """Unit normals (H, W, 3) of the surface seen in ``depth`` (H, W) [m], facing the camera.
 
-    Central differences of the back-projected points along u and v, crossed; pixels whose
-    neighbours have no reading get a zero normal; the border takes its inner neighbour's.
+    From the depth image's central differences (one-sided at the image border); pixels with a
+    4-neighbour without reading get a zero normal.
     """
-    z = np.where(np.isfinite(depth) & (depth > 0), depth, 0.0).astype(np.float32)
-    x, y = pixel_rays(camera_matrix, *z.shape)
-    px, py = x * z, y * z
-    height, width = z.shape
-    du = np.zeros((3, height, width), np.float32)
-    dv = np.zeros((3, height, width), np.float32)
-    for axis, component in enumerate((px, py, z)):
-        du[axis, :, 1:-1] = component[:, 2:] - component[:, :-2]
-        dv[axis, 1:-1, :] = component[2:, :] - component[:-2, :]
-    nx = du[1] * dv[2] - du[2] * dv[1]
-    ny = du[2] * dv[0] - du[0] * dv[2]
-    nz = du[0] * dv[1] - du[1] * dv[0]
+    _, nx, ny, nz, ok = _unnormalised_normals(depth, camera_matrix)
     norm = np.sqrt(nx * nx + ny * ny + nz * nz)
-    valid = z > 0
-    ok = valid.copy()
-    ok[:, 1:-1] &= valid[:, 2:] & valid[:, :-2]
-    ok[1:-1, :] &= valid[2:, :] & valid[:-2, :]
-    ok[[0, -1], :] = False
-    ok[:, [0, -1]] = False
-    ok &= norm > 0
-    # unit length, facing the camera: against the viewing ray (x, y, 1)
-    facing = nx * x + ny * y + nz
-    sign = np.where(facing > 0, np.float32(-1.0), np.float32(1.0))
-    scale = np.where(ok, sign / np.where(ok, norm, 1.0), 0.0).astype(np.float32)
-    normals = np.stack([nx * scale, ny * scale, nz * scale], axis=-1)
-    normals[0], normals[-1] = normals[1], normals[-2]
-    normals[:, 0], normals[:, -1] = normals[:, 1], normals[:, -2]
-    normals[~valid] = 0.0
-    return normals
+    scale = np.where(ok, 1.0 / np.where(ok, norm, 1.0), 0.0).astype(np.float32)
+    return np.stack([nx * scale, ny * scale, nz * scale], axis=-1)
 
 
 def incidence_angles(depth: np.ndarray, camera_matrix: np.ndarray) -> np.ndarray:
     """Angle (H, W) [rad] between each pixel's viewing ray and the surface normal (0 = head-on).
 
-    Pixels without a normal (no reading, or a neighbour without one) get π/2 (grazing).
+    ``cos θ = Z / (|n|·|(x, y, 1)|)`` with ``n`` as in :func:`surface_normals` before
+    normalisation. Pixels without a normal (no reading, or a neighbour without one) get π/2.
     """
-    normals = surface_normals(depth, camera_matrix)
-    x, y = pixel_rays(camera_matrix, *depth.shape)
-    cosine = -(normals[..., 0] * x + normals[..., 1] * y + normals[..., 2]) / np.sqrt(x * x + y * y + 1)
-    angle = np.arccos(np.clip(cosine, 0.0, 1.0))
-    angle[~np.any(normals != 0, axis=-1)] = np.pi / 2
-    return angle.astype(np.float32)
+    z, nx, ny, nz, ok = _unnormalised_normals(depth, camera_matrix)
+    x, y = pixel_rays(camera_matrix, *z.shape)
+    norm = np.sqrt((nx * nx + ny * ny + nz * nz) * (x * x + y * y + np.float32(1.0)))
+    cosine = np.where(ok, z / np.where(ok, norm, 1.0), 0.0)
+    return np.arccos(np.clip(cosine, 0.0, 1.0)).astype(np.float32)

@@ -1,0 +1,80 @@
+"""Accuracy of the HMD marker pipeline against the simulator's ground truth (noise model on).
+
+Seeded head-camera views of the user's HMD marker at 0.8-1.3 m, up to 30° off its normal,
+rendered with ``HeadCamera``, passed through the camera noise model, then through the marker
+pipeline with depth fusion (``marker``) and, as the baseline, without it (``marker_pnp``: IPPE
+with sub-pixel corners); seeded views without the marker count false detections. A second
+condition turns the head at ``--moving-radps`` during the exposure (motion blur).
+
+    python benchmarks/vision_markers.py [--views 300] [--empty-views 100] [--seed 0]
+        [--moving-radps 0.3] [--json PATH] [--png PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from services.vision.marker_evaluation import MarkerEvaluationConfig, evaluate_markers
+from services.vision.marker_plot import plot_marker_errors
+
+RESULTS = Path(__file__).resolve().parent / "results"
+DEFAULT_JSON = RESULTS / "vision_markers.json"
+DEFAULT_PNG = Path("out") / "vision_markers_error_vs_distance.png"
+TARGETS = {"median_mm": 5.0, "p95_mm": 5.0, "median_deg": 1.0, "p95_deg": 1.0}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--views", type=int, default=300, help="seeded views of the marker")
+    parser.add_argument("--empty-views", type=int, default=100, help="seeded views without the marker")
+    parser.add_argument("--seed", type=int, default=0, help="seeds the poses and the camera noise")
+    parser.add_argument(
+        "--moving-radps", type=float, default=0.3, help="head turn rate of the blurred condition; 0 = skip"
+    )
+    parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help=f"figures (default {DEFAULT_JSON})")
+    parser.add_argument("--png", type=Path, default=DEFAULT_PNG, help=f"error against distance (default {DEFAULT_PNG})")
+    args = parser.parse_args(argv)
+
+    still = evaluate_markers(
+        MarkerEvaluationConfig(views=args.views, empty_views=args.empty_views, seed=args.seed), progress=print
+    )
+    figures: dict[str, object] = dict(still.summary())
+    conditions = {"marker": figures["marker"], "marker_pnp": figures["marker_pnp"]}
+    if args.moving_radps > 0:
+        moving = evaluate_markers(
+            MarkerEvaluationConfig(
+                views=args.views, empty_views=0, seed=args.seed + 1, angular_speed_radps=args.moving_radps
+            ),
+            progress=print,
+        )
+        figures["marker_moving"] = moving.summary()["marker"] | {"angular_speed_radps": args.moving_radps}
+        conditions["marker_moving"] = figures["marker_moving"]
+    figures["targets"] = TARGETS
+    figures["seed"] = args.seed
+    figures["seconds"] = round(still.seconds, 1)
+
+    print(f"\n{'condition':<15}{'median mm':>10}{'p95 mm':>9}{'median °':>10}{'p95 °':>8}{'found':>7}")
+    for name, row in conditions.items():
+        assert isinstance(row, dict)
+        print(
+            f"{name:<15}{row['median_mm']:>10}{row['p95_mm']:>9}{row['median_deg']:>10}{row['p95_deg']:>8}"
+            f"{row['detection_rate']:>7}"
+        )
+    print(
+        f"{'target':<15}{TARGETS['median_mm']:>10}{TARGETS['p95_mm']:>9}{TARGETS['median_deg']:>10}{TARGETS['p95_deg']:>8}"
+    )
+    print(f"false detections: {figures['false_detections']} in {figures['empty_views']} views without the marker")
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(figures, indent=2) + "\n")
+    print(f"wrote {args.json}")
+    print(f"wrote {plot_marker_errors(still, args.png)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
