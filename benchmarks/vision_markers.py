@@ -7,7 +7,7 @@ with sub-pixel corners); seeded views without the marker count false detections.
 condition turns the head at ``--moving-radps`` during the exposure (motion blur).
 
     python benchmarks/vision_markers.py [--views 300] [--empty-views 100] [--seed 0]
-        [--moving-radps 0.3] [--json PATH] [--png PATH]
+        [--distance 0.8 1.3] [--bearing-deg 30] [--moving-radps 0.3] [--json PATH] [--png PATH]
 """
 
 from __future__ import annotations
@@ -41,14 +41,26 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     still = evaluate_markers(
-        MarkerEvaluationConfig(views=args.views, empty_views=args.empty_views, seed=args.seed), progress=print
+        MarkerEvaluationConfig(
+            views=args.views,
+            empty_views=args.empty_views,
+            seed=args.seed,
+            distance_m=tuple(args.distance),
+            bearing_deg=args.bearing_deg,
+        ),
+        progress=print,
     )
-    figures: dict[str, object] = dict(still.summary())
+    figures = still.summary()
     conditions = {"marker": figures["marker"], "marker_pnp": figures["marker_pnp"]}
     if args.moving_radps > 0:
         moving = evaluate_markers(
             MarkerEvaluationConfig(
-                views=args.views, empty_views=0, seed=args.seed + 1, angular_speed_radps=args.moving_radps
+                views=args.views,
+                empty_views=0,
+                seed=args.seed + 1,
+                distance_m=tuple(args.distance),
+                bearing_deg=args.bearing_deg,
+                angular_speed_radps=args.moving_radps,
             ),
             progress=print,
         )
@@ -56,11 +68,11 @@ def main(argv: list[str] | None = None) -> int:
         conditions["marker_moving"] = figures["marker_moving"]
     figures["targets"] = TARGETS
     figures["seed"] = args.seed
+    figures["conditions"] = {"distance_m": list(args.distance), "bearing_deg": args.bearing_deg}
     figures["seconds"] = round(still.seconds, 1)
 
     print(f"\n{'condition':<15}{'median mm':>10}{'p95 mm':>9}{'median °':>10}{'p95 °':>8}{'found':>7}")
     for name, row in conditions.items():
-        assert isinstance(row, dict)
         print(
             f"{name:<15}{row['median_mm']:>10}{row['p95_mm']:>9}{row['median_deg']:>10}{row['p95_deg']:>8}"
             f"{row['detection_rate']:>7}"

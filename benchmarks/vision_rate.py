@@ -7,6 +7,9 @@
 - ``camera_noise_fps``: the camera noise model alone (still camera; not a vision figure, but the
   camera service pays it on every frame).
 
+Each figure is frames per wall-clock second; ``*_cpu`` is frames per CPU second of this process,
+less sensitive to other work on the shared cores.
+
 OpenCV is limited to one thread (``cv2.setNumThreads(1)``). Rendering is not timed. The whole
 service's ``service_fps`` is not measured yet (the vision service does not exist yet).
 
@@ -36,11 +39,14 @@ DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "vision_rate.json"
 TARGETS = {"marker_fps": 30.0}
 
 
-def _rate(frames: list[tuple[np.ndarray, np.ndarray]], work: Callable[[np.ndarray, np.ndarray, int], object]) -> float:
-    start = time.perf_counter()
+def _rate(
+    frames: list[tuple[np.ndarray, np.ndarray]], work: Callable[[np.ndarray, np.ndarray, int], object]
+) -> tuple[float, float]:
+    """Frames per wall-clock second and per CPU second of this process."""
+    start, start_cpu = time.perf_counter(), time.process_time()
     for index, (rgb, depth) in enumerate(frames):
         work(rgb, depth, index)
-    return len(frames) / (time.perf_counter() - start)
+    return len(frames) / (time.perf_counter() - start), len(frames) / (time.process_time() - start_cpu)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -69,13 +75,17 @@ def main(argv: list[str] | None = None) -> int:
     detector = MarkerDetector()
     intrinsics = scene.intrinsics
     found = sum(len(detector.detect(rgb, depth, intrinsics)) for rgb, depth in noisy)
-    runs: dict[str, list[float]] = {"marker_fps": [], "marker_fps_no_marker": [], "camera_noise_fps": []}
+    work: dict[str, tuple[list[tuple[np.ndarray, np.ndarray]], Callable[[np.ndarray, np.ndarray, int], object]]] = {
+        "marker_fps": (noisy, lambda rgb, depth, _i: detector.detect(rgb, depth, intrinsics)),
+        "marker_fps_no_marker": (empty, lambda rgb, depth, _i: detector.detect(rgb, depth, intrinsics)),
+        "camera_noise_fps": (clean, lambda rgb, depth, i: apply_camera_noise(rgb, depth, k, i)),
+    }
+    runs: dict[str, list[float]] = {}
     for _ in range(args.repeats):
-        runs["marker_fps"].append(_rate(noisy, lambda rgb, depth, _i: detector.detect(rgb, depth, intrinsics)))
-        runs["marker_fps_no_marker"].append(
-            _rate(empty, lambda rgb, depth, _i: detector.detect(rgb, depth, intrinsics))
-        )
-        runs["camera_noise_fps"].append(_rate(clean, lambda rgb, depth, i: apply_camera_noise(rgb, depth, k, i)))
+        for key, (frames, job) in work.items():
+            wall, cpu = _rate(frames, job)
+            runs.setdefault(key, []).append(wall)
+            runs.setdefault(f"{key}_cpu", []).append(cpu)
     medians = {key: round(statistics.median(values), 1) for key, values in runs.items()}
     figures: dict[str, object] = {
         **medians,

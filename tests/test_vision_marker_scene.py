@@ -63,6 +63,13 @@ def test_views_are_seeded_and_the_truth_is_the_marker_site() -> None:
         scene.close()
 
 
+def test_marker_scene_needs_the_planar_base() -> None:
+    from sim.scene import SceneConfig
+
+    with pytest.raises(ValueError, match="needs base_mode='planar', got 'free'"):
+        MarkerScene(scene=SceneConfig(base_mode="free"))
+
+
 def test_noise_off_evaluation_is_deterministic_and_exact() -> None:
     cfg = MarkerEvaluationConfig(views=3, empty_views=0, seed=2, noise=CameraNoiseConfig(enabled=False))
     first, second = evaluate_markers(cfg).summary(), evaluate_markers(cfg).summary()

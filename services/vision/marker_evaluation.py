@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -62,10 +63,10 @@ class MarkerEvaluation:
     empty_views: int
     seconds: float
 
-    def summary(self) -> dict[str, object]:
+    def summary(self) -> dict[str, Any]:
         """The figures (JSON-ready): ``marker`` with depth fusion, ``marker_pnp`` without, and
         ``false_detections``."""
-        out: dict[str, object] = {}
+        out: dict[str, Any] = {}
         for key, attr in (("marker", "fused"), ("marker_pnp", "pnp")):
             mm = np.array([getattr(v, f"{attr}_mm") for v in self.views])
             deg = np.array([getattr(v, f"{attr}_deg") for v in self.views])
@@ -79,7 +80,6 @@ class MarkerEvaluation:
                 "views": len(self.views),
             }
         marker = out["marker"]
-        assert isinstance(marker, dict)
         marker["depth_refined_rate"] = _round(np.mean([v.depth_refined for v in self.views]))
         marker["within_3_sigma_rate"] = _round(np.mean([v.within_3_sigma for v in self.views]))
         distances = [v.distance_m for v in self.views]

@@ -39,9 +39,12 @@ class MarkerScene:
     """The scene with the robot on a planar base and its head camera (call :meth:`close`)."""
 
     def __init__(self, width: int = 640, height: int = 480, scene: SceneConfig | None = None) -> None:
-        self.model = build_scene(scene or SceneConfig(base_mode="planar"))
-        if self.model.joint("base_x").id < 0:
-            raise ValueError("MarkerScene needs SceneConfig(base_mode='planar')")
+        cfg = scene or SceneConfig(base_mode="planar")
+        if cfg.base_mode != "planar":
+            raise ValueError(
+                f"MarkerScene places the robot by its planar base joints: needs base_mode='planar', got {cfg.base_mode!r}"
+            )
+        self.model = build_scene(cfg)
         self.data = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, self.data)
         self.camera = HeadCamera(self.model, width, height)

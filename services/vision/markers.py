@@ -190,6 +190,7 @@ class MarkerDetector:
             cfg.corner_noise_px,
             cfg.registration_error_px,
         )
+        ambiguous = resolution.ambiguous and not refined  # a depth-refined normal settles it
         x0, y0 = corners.min(axis=0)
         x1, y1 = corners.max(axis=0)
         return MarkerPose(
@@ -197,9 +198,9 @@ class MarkerDetector:
             rotation=rotation,
             position_m=np.asarray(position, float),
             covariance=covariance,
-            confidence=_confidence(resolution.chosen.reprojection_rms_px, refined, resolution.ambiguous),
+            confidence=_confidence(resolution.chosen.reprojection_rms_px, refined, ambiguous),
             bbox_px=(float(x0), float(y0), float(x1 - x0), float(y1 - y0)),
             corners_px=corners.astype(float),
             depth_refined=refined,
-            ambiguous=resolution.ambiguous and not refined,
+            ambiguous=ambiguous,
         )
