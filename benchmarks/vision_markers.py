@@ -33,6 +33,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--views", type=int, default=300, help="seeded views of the marker")
     parser.add_argument("--empty-views", type=int, default=100, help="seeded views without the marker")
     parser.add_argument("--seed", type=int, default=0, help="seeds the poses and the camera noise")
+    parser.add_argument("--distance", type=float, nargs=2, default=(0.8, 1.3), help="camera-marker range [m]")
+    parser.add_argument("--bearing-deg", type=float, default=30.0, help="view direction off the marker normal, ± [deg]")
     parser.add_argument(
         "--moving-radps", type=float, default=0.3, help="head turn rate of the blurred condition; 0 = skip"
     )
