@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 from vision_synthetic import INTRINSICS, marker_pose, render_marker
 
+from schemas.vision import Detection, Detections
 from services.sim.camera import Intrinsics
 from services.vision.depth_refine import fit_plane, intersect_ray, quad_centre
+from services.vision.marker_detections import marker_detections
 from services.vision.marker_evaluation import rotation_error_deg
 from services.vision.markers import MarkerConfig, MarkerDetector
 from services.vision.pose_ambiguity import PoseCandidate, resolve_ambiguity
@@ -192,3 +194,24 @@ def test_bad_frames_give_no_detection_and_a_logged_reason(detector, caplog, rgb,
         assert detector.detect(frame_rgb, frame_depth, calibration[intrinsics]) == []
     assert any("marker frame skipped" in r.message for r in caplog.records)
     assert any(__import__("re").search(reason, r.message) for r in caplog.records), caplog.text
+
+
+def test_detections_for_the_wire(detector) -> None:
+    rotation, position = marker_pose(1.0, (0.0, 15.0, 0.0))
+    [marker] = detector.detect(*render_marker(rotation, position), INTRINSICS)
+    marker_msg, head_msg = marker_detections([marker])
+    assert (marker_msg.object_id, marker_msg.kind, head_msg.object_id, head_msg.kind) == (
+        "marker_7",
+        "marker",
+        "user_head",
+        "body_part",
+    )
+    assert head_msg.bbox == marker_msg.bbox == list(marker.bbox_px)
+    p = head_msg.pose.position
+    assert np.allclose([p.x, p.y, p.z], head_position(marker))
+    q = marker_msg.pose.orientation
+    assert np.allclose([q.x, q.y, q.z, q.w], marker.quaternion_xyzw())
+    # a round trip through the wire's JSON
+    wire = Detections(header={"stamp_ns": 5, "frame_id": "head_camera_optical", "seq": 0}, detections=[marker_msg])
+    assert Detections.model_validate_json(wire.model_dump_json()) == wire
+    assert isinstance(head_msg, Detection)
