@@ -98,11 +98,13 @@ def _covariance(
         # the plane's own fit, and the depth image sampled beside the colour pixel on a tilted plane
         slope = np.sqrt(1.0 - cosine**2) / cosine
         along = (plane.offset_std_m() / cosine) ** 2 + (registration_px * distance / focal_px * slope) ** 2
+        # variances about the point spread's principal axes, taken as the marker's x and y (a square)
         tilt = plane.tilt_std_rad() ** 2
     else:
         along = (distance * 2.0 * corner_px / max(side_px, 1.0)) ** 2  # range from apparent size
-        # a tilt θ changes the foreshortening by only 1 − cos θ ≈ θ²/2 of the side
-        tilt = np.full(2, 2.0 * corner_px / max(side_px, 1.0))
+        # a tilt θ changes the foreshortening by only 1 − cos θ ≈ θ²/2 of the side, so a side
+        # error δ = 2σ leaves θ² ≈ 2δ/side undetermined: that is the variance
+        tilt = np.full(2, 2.0 * 2.0 * corner_px / max(side_px, 1.0))
     spin = (2.0 * corner_px / max(side_px, 1.0)) ** 2
     position_cov = along * np.outer(ray, ray) + lateral * (np.eye(3) - np.outer(ray, ray))
     rotation_cov = rotation @ np.diag([tilt[0], tilt[1], spin]) @ rotation.T
