@@ -29,6 +29,7 @@ On the wire (real router, every part its own process):
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import signal
@@ -37,8 +38,8 @@ import subprocess
 import sys
 import tempfile
 import time
-from contextlib import contextmanager
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -113,7 +114,9 @@ def camera_fps(frames: int) -> float:
 
 # -- on the wire -----------------------------------------------------------------------------------
 @contextmanager
-def processes(endpoint: str, commands: dict[str, list[str]], log_dir: Path, env: dict[str, str]) -> Iterator[dict[str, subprocess.Popen[bytes]]]:
+def processes(
+    endpoint: str, commands: dict[str, list[str]], log_dir: Path, env: dict[str, str]
+) -> Iterator[dict[str, subprocess.Popen[bytes]]]:
     procs = {}
     try:
         for name, argv in commands.items():
@@ -200,7 +203,7 @@ def real_time_run(seconds: float, stall: bool, tmp: Path) -> dict[str, float]:
                 inner["probe"].wait(timeout=seconds + 180)
                 inner["sim"].wait(timeout=seconds + 180)
     times = json.loads(arrivals.read_text())
-    gaps = [(b - a) * 1e-6 for a, b in zip(times, times[1:], strict=False)]
+    gaps = [(b - a) * 1e-6 for a, b in itertools.pairwise(times)]
     sim_stats = json.loads(stats.read_text())
     q = statistics.quantiles(gaps, n=100)
     return {

@@ -35,7 +35,9 @@ def test_the_gate_waits_for_exactly_the_participants_due() -> None:
     ctrl.declare_token(lockstep_token_key("head", 5 * MS))
     camera.declare_token(lockstep_token_key("camera", 66_666_667))
     assert gate.participants == {"head": 5 * MS, "camera": 66_666_667}
-    assert gate.due(0) == ["camera", "head"] and gate.due(5 * MS) == ["head"] and gate.due(70 * MS) == ["camera", "head"]
+    assert (
+        gate.due(0) == ["camera", "head"] and gate.due(5 * MS) == ["head"] and gate.due(70 * MS) == ["camera", "head"]
+    )
     stop = threading.Event()
     ack(ctrl, "head", 5 * MS, 5 * MS)
     assert gate.wait(5 * MS, stop) == []  # only head was due, and it answered
