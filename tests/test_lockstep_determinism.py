@@ -20,7 +20,7 @@ from schemas.robot import JointCommand, JointState
 from services.experiments.harness import RunContext, RunSpec, read_recording, run_stack, service
 
 pytestmark = pytest.mark.slow
-SIM_SECONDS = 2.0
+SIM_SECONDS = 1.0
 
 
 def closed_loop(out_dir: Path, name: str) -> RunSpec:

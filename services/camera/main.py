@@ -3,7 +3,10 @@
 Subscribes ``sim/state`` (the simulator's full kinematic state, 15 Hz) and publishes
 ``sim/camera/rgb`` (rgb8), ``sim/camera/depth`` (32FC1 metric z-depth [m]) and
 ``sim/camera/info`` for every state on its period, stamped with the state's sim time, in the
-optical frame ``head_camera_optical`` (OpenCV: z forward, x right, y down).
+optical frame ``head_camera_optical`` (OpenCV: z forward, x right, y down). The sensor's noise
+(:mod:`services.camera.noise`: an Asus Xtion's depth noise, missing depth as 0, colour noise,
+motion blur from the head's velocity in the state) is on by default, seeded per frame by
+``(--noise-seed, stamp)`` so runs repeat; ``--no-noise`` publishes the clean renders.
 
 Rendering here rather than in the physics loop keeps the 200 Hz state stream even (a 640x480
 frame costs ~40 ms of software rendering and ~10 ms of encoding, held the GIL, and stalled the
@@ -43,6 +46,10 @@ class CameraConfig(BaseModel):
     width: int = Field(default=640, gt=0, le=1280)
     height: int = Field(default=480, gt=0, le=960)
     participant: str = Field(default="camera", pattern=r"^[a-z0-9_]+$", description="lockstep participant name")
+    noise: bool = Field(
+        default=True, description="the sensor noise model (Asus Xtion: docs/vision.md); --no-noise: clean renders"
+    )
+    noise_seed: int = Field(default=0, ge=0, description="seed of the noise; each frame's from (seed, stamp)")
 
 
 class CameraNode:
@@ -53,7 +60,10 @@ class CameraNode:
         from sim.scene import SceneConfig
 
         self.cfg = cfg
+        from services.camera.noise_config import CameraNoiseConfig
+
         self.renderer = StateRenderer(cfg.width, cfg.height, SceneConfig())  # the default scene, built up front
+        self.noise = CameraNoiseConfig(enabled=cfg.noise, seed=cfg.noise_seed)
         self.states = bus.subscribe("sim/state")
         self._pub = {name: bus.publisher(f"sim/camera/{name}") for name in ("rgb", "depth", "info")}
         self.last_stamp_ns = -1
@@ -86,7 +96,15 @@ class CameraNode:
             self.failures += 1
             log.error("cannot render sim/state at %.3f s: %s", state.header.stamp_ns * 1e-9, exc)
             return False
-        self.publish(frame.stamp_ns, frame.rgb, frame.depth)
+        rgb, depth = frame.rgb, frame.depth
+        if self.noise.enabled:
+            from services.camera.noise import CameraMotion, apply_camera_noise
+
+            motion = CameraMotion(np.array(state.head_linear_velocity_mps), np.array(state.head_velocity_radps))
+            rgb, depth = apply_camera_noise(
+                rgb, depth, self.renderer.intrinsics.matrix(), state.header.stamp_ns, self.noise, motion
+            )
+        self.publish(frame.stamp_ns, rgb, depth)
         self.frames += 1
         return True
 
