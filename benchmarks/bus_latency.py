@@ -10,7 +10,9 @@ zenoh-python publisher/subscriber in the same run, interleaved, as the reference
 (``services.bus.BareZenoh``: the same client session with nothing of the bus on top).
 A last phase measures back-to-back ping-pong (round trip / 2, typed ``JointCommand`` both ways,
 and raw), the condition of the ~90 µs reference in ``FACTS.md``: at 200 Hz the threads sleep
-between messages and every message pays the wake-up.
+between messages and every message pays the wake-up. Then everything again with one more
+subscriber to the large key that is stopped (SIGSTOP) for the whole run: ``stalled_subscriber``
+gives its figures and their ratio to the run without (target: within 10 %).
 
   python benchmarks/bus_latency.py [--count 1000] [--json PATH]
 """
@@ -174,7 +176,45 @@ def ping_pong(count: int, send: Callable[[int], None], replied: threading.Event)
             raise RuntimeError(f"ping {i} got no reply within 2 s")
 
 
-def run(count: int, endpoint: str, tmp: Path) -> dict[str, list[int]]:
+def stalled_subscriber() -> None:
+    """A subscriber to the large key (and its raw twin); the benchmark stops it with SIGSTOP."""
+    from services.bus import BareZenoh, open_bus
+    from services.config import bus_config_from_args
+
+    cfg = bus_config_from_args(argparse.Namespace(connect=None, listen=None, namespace=None, zenoh_config=None))
+    with open_bus(cfg) as bus:
+        bus.subscribe("sim/camera/rgb")
+        raw = BareZenoh(cfg)
+        raw.subscribe(RAW_KEYS["large"], lambda payload: None)
+        undeclare = bus.declare_alive("bench_stalled")
+        signal.sigwait([signal.SIGTERM])
+        undeclare()
+        raw.close()
+
+
+def run(count: int, endpoint: str, tmp: Path, stall: bool = False) -> dict[str, list[int]]:
+    from services.bus import open_bus
+    from services.config import BusConfig
+
+    stalled = None
+    if stall:
+        stalled = subprocess.Popen([sys.executable, __file__, "--role", "stalled"], env=child_env(endpoint))
+        with open_bus(BusConfig(connect=(endpoint,))) as watcher:
+            deadline = time.monotonic() + 30
+            while "bench_stalled" not in watcher.alive_services(timeout=0.5):
+                if time.monotonic() > deadline:
+                    raise RuntimeError("the stalled subscriber did not come up")
+        stalled.send_signal(signal.SIGSTOP)
+    try:
+        return _run(count, endpoint, tmp)
+    finally:
+        if stalled is not None:
+            stalled.send_signal(signal.SIGCONT)
+            stalled.terminate()
+            stalled.wait(timeout=30)
+
+
+def _run(count: int, endpoint: str, tmp: Path) -> dict[str, list[int]]:
     from services.bus import BareZenoh, open_bus
     from services.config import BusConfig
 
@@ -253,16 +293,23 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--count", type=int, default=1000, help="messages per case, after 50 warm-up ones")
     parser.add_argument("--json", type=Path, default=RESULTS / "bus_latency.json")
-    parser.add_argument("--role", choices=["send", "receive"], default="send", help=argparse.SUPPRESS)
+    parser.add_argument("--role", choices=["send", "receive", "stalled"], default="send", help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.role == "receive":
         receive(args.out)
         return 0
+    if args.role == "stalled":
+        stalled_subscriber()
+        return 0
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp, router() as endpoint:
         latencies = run(args.count, endpoint, Path(tmp))
+    with tempfile.TemporaryDirectory() as tmp, router() as endpoint:
+        with_stall = run(args.count, endpoint, Path(tmp), stall=True)
+    stall_stats = {label: percentiles_us(with_stall[label][WARMUP:]) for label in ("small", "large")}
+    stall_lost = {label: args.count + WARMUP - len(with_stall[label]) for label in ("small", "large")}
     small_size, large_size, ping_size = latencies.pop("_sizes")
     rtt = {label: latencies.pop(f"rtt_{label}") for label in ("typed", "raw")}
     stats = {label: percentiles_us(values[WARMUP:]) for label, values in latencies.items()}
@@ -277,6 +324,15 @@ def main(argv: list[str] | None = None) -> int:
             "large": round(stats["large"]["p50_us"] / stats["raw_large"]["p50_us"], 2),
         },
         "hot_round_trip_half": {"typed": hot["typed"], "raw": hot["raw"], "bytes": ping_size},
+        "stalled_subscriber": {
+            label: stall_stats[label]
+            | {
+                "lost": stall_lost[label],
+                "ratio_p50": round(stall_stats[label]["p50_us"] / stats[label]["p50_us"], 3),
+                "ratio_p99": round(stall_stats[label]["p99_us"] / stats[label]["p99_us"], 3),
+            }
+            for label in ("small", "large")
+        },
         "rate_hz": RATE_HZ,
         "targets": {"small_p50_us": TARGET_SMALL_P50_US, "small_p99_us": TARGET_SMALL_P99_US},
         "meets_targets": stats["small"]["p50_us"] <= TARGET_SMALL_P50_US
@@ -304,6 +360,12 @@ def main(argv: list[str] | None = None) -> int:
         f"\nback to back (ping-pong, round trip / 2, {ping_size} B): typed p50 {hot['typed']['p50_us']:.0f} µs, "
         f"p99 {hot['typed']['p99_us']:.0f} µs; raw p50 {hot['raw']['p50_us']:.0f} µs, p99 {hot['raw']['p99_us']:.0f} µs"
     )
+    for label in ("small", "large"):
+        st = figures["stalled_subscriber"][label]  # type: ignore[index]
+        print(
+            f"with a stopped subscriber on the camera key, {label}: p50 {st['p50_us']:.0f} µs "
+            f"(x{st['ratio_p50']:.2f}), p99 {st['p99_us']:.0f} µs (x{st['ratio_p99']:.2f}), lost {st['lost']}"
+        )
     print(
         f"\ntarget (small): p50 <= {TARGET_SMALL_P50_US:.0f} µs, p99 <= {TARGET_SMALL_P99_US:.0f} µs: "
         f"{'met' if figures['meets_targets'] else 'NOT met'}"
