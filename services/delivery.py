@@ -11,9 +11,11 @@ Arrival order across keys is what makes lockstep deterministic (``docs/architect
 clock tick is delivered only after every sample that arrived before it, and a callback that
 blocks (the barrier of :mod:`services.ticks`) holds back only what arrived after it.
 
-Bounds: a ``latest`` subscription keeps at most ``depth`` samples waiting in the inbox (an older
-one is superseded, counted as dropped, never decoded); a ``lossless`` one at most ``depth``
-(beyond it the newest is dropped, counted and logged, as its queue does).
+Bounds: a ``latest`` subscription keeps at most ``depth`` samples waiting in the inbox, or
+:data:`CALLBACK_BACKLOG` for a callback (an older one is superseded, counted as dropped, never
+decoded): a callback sees every sample unless its consumer falls that far behind, and a queue
+keeps only its newest anyway. A ``lossless`` one keeps at most ``depth`` (beyond it the newest is
+dropped, counted and logged, as its queue does).
 """
 
 from __future__ import annotations
@@ -27,6 +29,9 @@ from schemas.registry import QueuePolicy
 from services.subscription import Subscription
 
 log = logging.getLogger("surrogate.bus")
+CALLBACK_BACKLOG = 8
+"""Samples of one ``latest`` key a callback may have waiting before the oldest are skipped: enough
+for a consumer descheduled for a few periods on a loaded machine, little for a sustained overload."""
 
 
 class _Entry:
@@ -67,8 +72,10 @@ class Delivery:
             if self._closed:
                 return
             pending = self._pending.setdefault(id(sub), deque())
-            if len(pending) >= sub.depth:
-                if sub.policy is QueuePolicy.LATEST:
+            latest = sub.policy is QueuePolicy.LATEST
+            bound = max(sub.depth, CALLBACK_BACKLOG) if latest and sub.callback is not None else sub.depth
+            if len(pending) >= bound:
+                if latest:
                     oldest = pending.popleft()
                     oldest.superseded = True
                     sub.count_dropped(oldest.key)

@@ -9,7 +9,7 @@ import time
 from schemas.base import Header
 from schemas.registry import QueuePolicy, key_for
 from schemas.robot import BaseVelocity, JointState
-from services.delivery import Delivery
+from services.delivery import CALLBACK_BACKLOG, Delivery
 from services.memory_bus import MemoryBus
 from services.subscription import Subscription
 
@@ -56,14 +56,14 @@ def test_latest_samples_waiting_are_superseded_undecoded_and_lossless_ones_bound
     bounded = Subscription(BASE, NS, QueuePolicy.LOSSLESS, depth=3, callback=lambda item: None)
     delivery.put(blocker, BASE, base(0))  # holds the delivery thread
     time.sleep(0.05)
-    for i in range(10):
-        delivery.put(latest, JOINTS, b"{not even json" if i < 9 else joints(i))
+    for i in range(20):
+        delivery.put(latest, JOINTS, b"{not even json" if i < 20 - CALLBACK_BACKLOG else joints(i))
         delivery.put(bounded, BASE, base(i))
     gate.set()
     delivery.close()
-    assert latest.dropped[JOINTS] == 9 and latest.rejected == {}, "superseded samples are never decoded"
-    assert latest.received == 1
-    assert bounded.received == 3 and bounded.dropped[BASE] == 7
+    assert latest.dropped[JOINTS] == 20 - CALLBACK_BACKLOG and latest.rejected == {}, "superseded: never decoded"
+    assert latest.received == CALLBACK_BACKLOG
+    assert bounded.received == 3 and bounded.dropped[BASE] == 17
 
 
 def test_a_queue_subscription_decodes_only_what_is_read() -> None:

@@ -87,3 +87,64 @@ def test_two_lockstep_runs_record_the_same_closed_loop_whatever_the_load(tmp_pat
     positions = {JointState.model_validate_json(j).position[0] for _, j in a["joints"]}
     assert len(positions) > 100
     print(f"quiet run: rtf {quiet.real_time_factor:.2f}; with two burners: rtf {loaded.real_time_factor:.2f}")
+
+
+BCI_SCENARIO = """
+stimuli:
+  - {id: forward, frequency_hz: 6.0, phase_rad: 0.0, kind: direction, target: forward}
+  - {id: left, frequency_hz: 8.0, phase_rad: 1.5708, kind: direction, target: left}
+  - {id: right, frequency_hz: 9.0, phase_rad: 3.1416, kind: direction, target: right}
+  - {id: stop, frequency_hz: 10.0, phase_rad: 4.7124, kind: stop, target: stop}
+script:
+  - rest: 11
+  - go: left
+  - select: stop
+  - rest: 2
+"""
+
+
+def everything_on_sim_time(recording: Path) -> dict[str, list[tuple[int, str]]]:
+    """Every message but the wall-clock heartbeats, per topic, in stamp order."""
+    out: dict[str, list[tuple[int, str]]] = {}
+    for item in read_recording(recording):
+        if item.topic.startswith("diag/"):
+            continue
+        stamp = item.message.header.stamp_ns  # type: ignore[attr-defined]
+        out.setdefault(item.key, []).append((stamp, item.message.model_dump_json()))
+    return {k: sorted(v) for k, v in out.items()}
+
+
+def test_two_lockstep_bci_sessions_record_the_same_thing_whatever_the_load(tmp_path: Path) -> None:
+    """The whole BCI chain (ui, simulated user, EEG synthesis, decoder) on the lockstep clock: every
+    stimulus set, gaze, EEG chunk, score and intent is the same in both runs, to the byte."""
+    from services.experiments.bci_online import OnlineConfig, run_online
+
+    scenario = tmp_path / "short.yaml"
+    scenario.write_text(BCI_SCENARIO)
+
+    def session(name: str) -> dict[str, object]:
+        cfg = OnlineConfig(
+            scenario=str(scenario), seed=3, rtf=0.0, warmup_s=10.0, ssvep_args=("--rest-calibration-s", "10"),
+            log_dir=str(tmp_path / name),
+        )  # fmt: skip
+        return run_online(cfg)
+
+    quiet = session("quiet")
+    load = burners(2)
+    try:
+        loaded = session("loaded")
+    finally:
+        for p in load:
+            p.kill()
+            p.wait()
+    a = everything_on_sim_time(Path(str(quiet["recording"])))
+    b = everything_on_sim_time(Path(str(loaded["recording"])))
+    assert set(a) == set(b)
+    for key in ("surrogate/bci/eeg", "surrogate/user/attention", "surrogate/ui/stimuli", "surrogate/bci/scores"):
+        assert len(a[key]) > 10, f"{key}: only {len(a[key])} messages"
+    for key in sorted(a):
+        first = next((i for i, (x, y) in enumerate(zip(a[key], b[key], strict=False)) if x != y), None)
+        assert len(a[key]) == len(b[key]) and first is None, (
+            f"{key}: {len(a[key])} vs {len(b[key])} messages, first difference at {first}"
+        )
+    assert quiet["n_commands"] == loaded["n_commands"] == 2

@@ -177,6 +177,24 @@ def test_every_instance_key_maps_back_to_exactly_its_topic(namespace: str) -> No
             ]
 
 
+def test_every_command_key_has_exactly_one_owner() -> None:
+    """A command moves the robot: each ``cmd/`` key (each instance of one with a placeholder) is
+    published by one service, named in the registry; the planner's velocity request is its own key."""
+    for t in TOPICS:
+        if not t.name.startswith("cmd/"):
+            continue
+        for param in t.choices or (None,):
+            owner = t.owner(param)
+            assert owner and "," not in owner and owner != "*", f"{t.name} [{param}] has owner {owner!r}"
+    assert topic_named("cmd/base_velocity").owner() == "walking"
+    assert topic_named("planner/base_velocity").owner() == "planner"
+    assert topic_named("cmd/joints/{group}").owner("left_arm") == "arm"
+
+
+def topic_named(name: str):  # type: ignore[no-untyped-def]
+    return next(t for t in TOPICS if t.name == name)
+
+
 def test_topic_names_are_unique() -> None:
     names = [t.name for t in TOPICS]
     assert len(names) == len(set(names))
