@@ -75,8 +75,9 @@ def test_config_from_namespace_mapping_and_prefixes() -> None:
     import argparse
 
     ns = argparse.Namespace(
-        seed=[1, 2, 3], online_seed=7, rtf=2.0, eeg_args="--preset weak", json="x.json", connect=None
+        seed=[1, 2, 3], online_seed=7, rtf=2.0, eeg_args="--preset weak", json="x.json", rescore=None
     )
     cfg = config_from(ns)
-    assert cfg.seed == 7 and cfg.rtf == 2.0 and cfg.eeg_args == ("--preset", "weak") and cfg.connect == ""
+    assert cfg.seed == 7 and cfg.rtf == 2.0 and cfg.eeg_args == ("--preset", "weak") and cfg.rescore == ""
+    assert cfg.lockstep, "experiments run in lockstep unless told otherwise"
     assert config_from({"scenario": "compose/scenarios/bci_can.yaml"}).scenario.endswith("bci_can.yaml")

@@ -139,6 +139,10 @@ def test_two_lockstep_bci_sessions_record_the_same_thing_whatever_the_load(tmp_p
             p.wait()
     a = everything_on_sim_time(Path(str(quiet["recording"])))
     b = everything_on_sim_time(Path(str(loaded["recording"])))
+    # the session ends when the user has finished its script; until the harness has stopped the
+    # stack the clock runs on without it, for however long that takes: compare the session
+    end = min(a["surrogate/user/attention"][-1][0], b["surrogate/user/attention"][-1][0])
+    a, b = ({k: [m for m in v if m[0] <= end] for k, v in run.items()} for run in (a, b))
     assert set(a) == set(b)
     for key in ("surrogate/bci/eeg", "surrogate/user/attention", "surrogate/ui/stimuli", "surrogate/bci/scores"):
         assert len(a[key]) > 10, f"{key}: only {len(a[key])} messages"
