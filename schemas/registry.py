@@ -33,6 +33,10 @@ from schemas.vision import Detections
 DEFAULT_NAMESPACE = "surrogate"
 HEALTH_PREFIX = "health"
 """Liveliness tokens live at ``<ns>/health/<service>`` (a separate key space from pub/sub)."""
+CLOCK_TOPIC = "sim/clock"
+"""The topic whose stamps *are* sim time (replay treats it apart: kept, or synthesised)."""
+HEARTBEAT_TOPIC = "diag/{service}"
+"""Every service's heartbeat (replay leaves recorded ones out by default)."""
 
 TRUTH_ENTITIES: tuple[str, ...] = (
     "base",
@@ -105,12 +109,17 @@ class Topic:
             raise KeyError_(f"topic {self.name!r} takes no parameter, got {param!r}")
         return f"{namespace}/{name}"
 
+    @property
+    def name_glob(self) -> str:
+        """The name with its placeholder as ``*`` (``cmd/joints/*``), for globs over topic names."""
+        if self.placeholder is None:
+            return self.name
+        return self.name.replace("{" + self.placeholder + "}", "*")
+
     def wildcard(self, namespace: str = DEFAULT_NAMESPACE) -> str:
         """Key expression matching every instance, e.g. ``surrogate/cmd/joints/*``."""
         check_namespace(namespace)
-        if self.placeholder is None:
-            return f"{namespace}/{self.name}"
-        return f"{namespace}/" + self.name.replace("{" + self.placeholder + "}", "*")
+        return f"{namespace}/{self.name_glob}"
 
     def match(self, name: str) -> str | bool | None:
         """The placeholder value if ``name`` (without namespace) is an instance of this topic;
@@ -139,7 +148,7 @@ IMAGE_BYTES = 8 << 20
 
 TOPICS: tuple[Topic, ...] = (
     # simulator
-    Topic("sim/clock", Clock, 100.0, "sim", L, "Sim time; every service stamps with it."),
+    Topic(CLOCK_TOPIC, Clock, 100.0, "sim", L, "Sim time; every service stamps with it."),
     Topic("sim/joint_states", JointState, 200.0, "sim", L, "Measured joint positions, velocities, efforts."),
     Topic("sim/wrench/{hand}", Wrench, 200.0, "sim", L, "External wrench at a wrist F/T sensor.", HANDS),
     Topic(
@@ -220,7 +229,7 @@ TOPICS: tuple[Topic, ...] = (
         LIMB_GROUPS,
     ),
     # diagnostics
-    Topic("diag/{service}", ServiceHealth, 1.0, "*", L, "Heartbeat with rejected/dropped counters."),
+    Topic(HEARTBEAT_TOPIC, ServiceHealth, 1.0, "*", L, "Heartbeat with rejected/dropped counters."),
 )
 
 

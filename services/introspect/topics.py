@@ -17,6 +17,7 @@ import threading
 import time
 from pathlib import Path
 
+from schemas.registry import health_key
 from services.bus_api import BusError
 from services.config import add_bus_arguments, bus_config_from_args
 from services.introspect.traffic import TrafficCounter, format_table, human_bytes
@@ -52,9 +53,7 @@ def render(rows: list[dict[str, object]], tokens: list[str], namespace: str, win
         if r["invalid"]:
             lines.append(f"  {r['key']}: last invalid sample: {r['last_invalid_reason']}")
     lines.append("")
-    lines.append(
-        f"{len(tokens)} liveliness tokens: " + (", ".join(f"{namespace}/health/{t}" for t in tokens) or "none")
-    )
+    lines.append(f"{len(tokens)} liveliness tokens: " + (", ".join(health_key(t, namespace) for t in tokens) or "none"))
     return "\n".join(lines)
 
 

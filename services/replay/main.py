@@ -27,7 +27,7 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from schemas.registry import KeyError_, Topic, topic_for_key
+from schemas.registry import HEARTBEAT_TOPIC, KeyError_, Topic, topic, topic_for_key
 from services.bus_api import Bus
 from services.replay.pacing import Pacer
 from services.replay.selection import Selection
@@ -49,7 +49,7 @@ class ReplayConfig(BaseModel):
     end: float = Field(0.0, ge=0, description="stop END seconds after the start of the recording (0: at its end)")
     topics: list[str] = Field(default_factory=list, description="topic globs to replay (default: all)")
     exclude: list[str] = Field(
-        default_factory=lambda: ["diag/*"],
+        default_factory=lambda: [topic(HEARTBEAT_TOPIC).name_glob],
         description="topic globs not to replay (default: the recorded services' heartbeats)",
     )
     clock: bool = Field(True, description="republish the recorded sim/clock")

@@ -5,11 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from fnmatch import fnmatchcase
 
-from schemas.registry import split_namespace
+from schemas.registry import CLOCK_TOPIC, split_namespace
 from services.recorder.invalid import INVALID_CHANNEL, InvalidSample
 from services.replay.source import RecordedMessage
-
-CLOCK_TOPIC = "sim/clock"
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
+from schemas.registry import health_key
 from services.bus_api import Bus, BusError
 from services.config import BusConfig
 from services.supervisor.logs import PrefixedOutput
@@ -186,7 +187,7 @@ class Supervisor:
         if not self.board.wait_for(m.token, ready.timeout_s, abort=lambda: exited() or stop.is_set()):
             if stop.is_set():
                 raise StartupError("stopped during start-up")
-            key = f"{self.bus_config.namespace}/health/{m.token}"
+            key = health_key(m.token, self.bus_config.namespace)
             if exited():
                 raise self._failure(m, f"exited while starting ({describe_exit(m.process.poll() or 0)})")
             raise self._failure(m, f"did not declare its liveliness token {key} within {ready.timeout_s:g} s")
