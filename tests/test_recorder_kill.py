@@ -81,7 +81,8 @@ def test_kill_9_loses_at_most_one_second(bus_env: dict[str, str], tmp_path: Path
     result = subprocess.run(
         surrogate_command("record", "--recover", str(recording)), cwd=REPO, capture_output=True, text=True, timeout=60
     )
-    assert result.returncode == 0, result.stderr
+    assert result.returncode == 3, result.stderr  # recovered, but the cut lost the tail (as `mcap recover`)
+    assert "was cut short" in result.stderr and "recovered" in result.stderr
     fixed = recording.with_name("killed.recovered.mcap")
     report = recover(recording, tmp_path / "again.mcap")
     assert report.messages == scan.messages and not report.was_complete

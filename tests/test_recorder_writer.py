@@ -17,6 +17,7 @@ from schemas.registry import key_for
 from schemas.robot import Clock, JointState
 from services.memory_bus import MemoryBus
 from services.recorder.channels import json_schema_bytes
+from services.recorder.file_check import NotARecording
 from services.recorder.main import RecorderConfig, run
 from services.recorder.metadata import METADATA_NAME, load_metadata_file, parse_pairs, registry_version
 from services.recorder.recover import ScanResult, iter_intact, recover
@@ -168,7 +169,7 @@ def test_recover_rewrites_the_intact_front_of_a_cut_file(tmp_path: Path) -> None
     assert recover(source, tmp_path / "copy.mcap").was_complete
     with pytest.raises(ValueError, match="must not overwrite"):
         recover(source, source)
-    with pytest.raises(FileNotFoundError):
+    with pytest.raises(NotARecording, match="no such file"):
         recover(tmp_path / "missing.mcap")
 
 

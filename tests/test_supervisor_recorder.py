@@ -120,7 +120,8 @@ def test_kill_9_recorder_loses_at_most_one_second(tmp_path: Path) -> None:
         text=True,
         timeout=60,
     )
-    assert result.returncode == 0, result.stderr
+    assert result.returncode == 3, result.stderr  # recovered, but the cut lost the tail (as `mcap recover`)
+    assert "was cut short" in result.stderr and "recovered" in result.stderr
     with open(recovered, "rb") as stream:
         channels = {c.topic for c in make_reader(stream).get_summary().channels.values()}  # type: ignore[union-attr]
     assert "surrogate/sim/clock" in channels

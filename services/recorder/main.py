@@ -28,12 +28,17 @@ from services.bus_api import Bus, BusError
 from services.clock import SimClock
 from services.config import add_bus_arguments, bus_config_from_args
 from services.logs import setup_logging
+from services.recorder.file_check import NotARecording
 from services.recorder.metadata import load_metadata_file, parse_pairs, recording_metadata
 from services.recorder.recover import recover
 from services.recorder.writer import COMPRESSION, McapRecording, WriterSettings, part_path
 from services.runtime import Heartbeat, add_config_arguments, config_overrides, install_stop_signals
 
 SERVICE = "recorder"
+EXIT_NOT_A_RECORDING = 2
+EXIT_LOST_DATA = 3
+"""Exit status when data was lost: a recovered file that was cut short, a recording that dropped
+samples (as ``mcap recover`` exits 3 when it lost data)."""
 BACKLOG_DEGRADED = 20_000
 """Queued samples above which the heartbeat reports ``degraded`` (the disk is not keeping up)."""
 GIL_SWITCH_INTERVAL_S = 0.001
@@ -162,6 +167,25 @@ def _report(heartbeat: Heartbeat, recording: McapRecording, backlog: int) -> Non
     )
 
 
+def recover_command(source: Path, output: Path | None) -> int:
+    """``surrogate record --recover FILE``: 0 if FILE was complete, 3 if it was cut short (the
+    intact part is written, the rest is lost, as ``mcap recover`` exits 3), 2 if it is not a
+    recording (nothing is written)."""
+    try:
+        report = recover(source, output)
+    except NotARecording as exc:
+        print(f"surrogate record --recover: {exc}; nothing written", file=sys.stderr)
+        return EXIT_NOT_A_RECORDING
+    except (OSError, ValueError) as exc:
+        print(f"surrogate record --recover: cannot recover {source}: {exc}", file=sys.stderr)
+        return EXIT_NOT_A_RECORDING
+    if report.lost_data:
+        print(f"surrogate record --recover: {report.describe()}", file=sys.stderr)
+        return EXIT_LOST_DATA
+    print(report.describe())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="surrogate record", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -184,13 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     setup_logging(SERVICE, args.log_level)
     if args.recover is not None:
-        try:
-            report = recover(args.recover, Path(args.out) if args.out else None)
-        except (OSError, ValueError) as exc:
-            log.error("cannot recover %s: %s", args.recover, exc)
-            return 2
-        print(report.describe())
-        return 0
+        return recover_command(args.recover, Path(args.out) if args.out else None)
     try:
         cfg = RecorderConfig(**config_overrides(args, RecorderConfig))  # type: ignore[arg-type]
         cfg.user_metadata()

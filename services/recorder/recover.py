@@ -19,6 +19,7 @@ from mcap.records import Attachment, Channel, DataEnd, Footer, McapRecord, Messa
 from mcap.stream_reader import StreamReader
 from mcap.writer import Writer
 
+from services.recorder.file_check import check_recording
 from services.recorder.writer import COMPRESSION, LIBRARY, PROFILE, Compression
 
 
@@ -30,6 +31,7 @@ class ScanResult:
     """``True`` if the data section ended properly (the file was closed)."""
     stopped_because: str = ""
     messages: int = 0
+    first_log_time_ns: int | None = None
     last_log_time_ns: int | None = None
 
 
@@ -45,6 +47,8 @@ def iter_intact(path: Path, scan: ScanResult | None = None) -> Iterator[McapReco
                     return  # the summary section only repeats what came before
                 if isinstance(record, Message):
                     scan.messages += 1
+                    first = scan.first_log_time_ns
+                    scan.first_log_time_ns = record.log_time if first is None else min(first, record.log_time)
                     last = scan.last_log_time_ns
                     scan.last_log_time_ns = record.log_time if last is None else max(last, record.log_time)
                 if isinstance(record, Schema | Channel | Message | Metadata | Attachment):
@@ -62,12 +66,32 @@ class RecoveryReport:
     messages: int
     channels: int
     was_complete: bool
+    first_log_time_ns: int | None
     last_log_time_ns: int | None
     stopped_because: str
 
+    @property
+    def lost_data(self) -> bool:
+        """The source was cut short: whatever followed its last intact record is gone."""
+        return not self.was_complete
+
     def describe(self) -> str:
-        state = "was already complete" if self.was_complete else f"was cut short ({self.stopped_because or 'EOF'})"
-        return f"{self.source} {state}; wrote {self.messages} messages on {self.channels} channels to {self.output}"
+        wrote = f"wrote {self.messages} messages on {self.channels} channels to {self.output}"
+        if self.was_complete:
+            return f"{self.source} was already complete; {wrote}"
+        return (
+            f"{self.source} was cut short ({self.stopped_because or 'EOF'}); recovered {describe_span(self)}; "
+            f"{wrote}; whatever followed is lost"
+        )
+
+
+def describe_span(scan: ScanResult | RecoveryReport) -> str:
+    """``"1520 messages, 3.42 s of log time"`` (what a front-to-back read got)."""
+    messages = scan.messages
+    if scan.first_log_time_ns is None or scan.last_log_time_ns is None:
+        return f"{messages} messages"
+    span_s = (scan.last_log_time_ns - scan.first_log_time_ns) * 1e-9
+    return f"{messages} messages, {span_s:.2f} s of log time"
 
 
 def default_recovered_path(source: Path) -> Path:
@@ -76,9 +100,11 @@ def default_recovered_path(source: Path) -> Path:
 
 def recover(source: Path, output: Path | None = None, compression: Compression = "zstd") -> RecoveryReport:
     """Rewrite the intact part of ``source`` as a complete MCAP file (default
-    ``<stem>.recovered.mcap`` beside it). Streams: memory use does not grow with the file."""
-    if not source.is_file():
-        raise FileNotFoundError(f"no recording at {source}")
+    ``<stem>.recovered.mcap`` beside it). Streams: memory use does not grow with the file.
+
+    Raises :class:`~services.recorder.file_check.NotARecording` (and writes nothing) when
+    ``source`` is missing, empty or not MCAP; the report's ``lost_data`` says it was cut short."""
+    check_recording(source)
     output = output or default_recovered_path(source)
     if output.resolve() == source.resolve():
         raise ValueError(f"the recovered file must not overwrite its source {source}; choose another output")
@@ -115,5 +141,12 @@ def recover(source: Path, output: Path | None = None, compression: Compression =
         )
         writer.finish()
     return RecoveryReport(
-        source, output, written, len(channel_ids), scan.complete, scan.last_log_time_ns, scan.stopped_because
+        source,
+        output,
+        written,
+        len(channel_ids),
+        scan.complete,
+        scan.first_log_time_ns,
+        scan.last_log_time_ns,
+        scan.stopped_because,
     )

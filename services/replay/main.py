@@ -29,12 +29,17 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from schemas.registry import HEARTBEAT_TOPIC, KeyError_, Topic, topic, topic_for_key
 from services.bus_api import Bus
+from services.recorder.file_check import NotARecording, check_recording
+from services.recorder.recover import ScanResult, describe_span
 from services.replay.pacing import Pacer
 from services.replay.selection import Selection
-from services.replay.source import RecordingError, read_messages, recorded_namespace
+from services.replay.source import RecordingError, TruncatedRecording, read_messages, recorded_namespace
 from services.runtime import service_main
 
 log = logging.getLogger("surrogate.replay")
+EXIT_NOT_A_RECORDING = 2
+EXIT_LOST_DATA = 3
+"""A recording cut short: its intact part was replayed, the rest could not be."""
 
 
 class ReplayConfig(BaseModel):
@@ -65,14 +70,24 @@ def _publish_topic(key: str, namespace: str) -> Topic | None:
         return None
 
 
-def play_once(bus: Bus, cfg: ReplayConfig, selection: Selection, pacer: Pacer, stop: threading.Event) -> int:
-    """One pass over the files; returns the number of messages sent."""
+def play_once(
+    bus: Bus,
+    cfg: ReplayConfig,
+    selection: Selection,
+    pacer: Pacer,
+    stop: threading.Event,
+    scans: dict[Path, ScanResult] | None = None,
+) -> int:
+    """One pass over the files; returns the number of messages sent. ``scans`` (if given) gets,
+    per file, how far it was read and why it stopped (a file cut short)."""
+    scans = scans if scans is not None else {}
     sent = 0
     first_log_ns: int | None = None
     topics: dict[str, Topic | None] = {}
     pacer.restart()
     for path in cfg.files:
-        for message in read_messages(path):
+        scans[path] = ScanResult()
+        for message in read_messages(path, scans[path]):
             if first_log_ns is None:
                 first_log_ns = message.log_time_ns
             offset_s = (message.log_time_ns - first_log_ns) * 1e-9
@@ -95,9 +110,8 @@ def play_once(bus: Bus, cfg: ReplayConfig, selection: Selection, pacer: Pacer, s
 def run(bus: Bus, cfg: ReplayConfig, stop: threading.Event) -> None:
     if not cfg.files:
         raise RecordingError("no recording given: surrogate replay FILE [FILE...]")
-    missing = [str(p) for p in cfg.files if not p.is_file()]
-    if missing:
-        raise RecordingError(f"no recording at {', '.join(missing)}")
+    for path in cfg.files:
+        _check(path)
     source_ns = cfg.recorded_namespace or recorded_namespace(cfg.files[0])
     selection = Selection(
         recorded_namespace=source_ns,
@@ -117,9 +131,11 @@ def run(bus: Bus, cfg: ReplayConfig, stop: threading.Event) -> None:
     if stop.wait(cfg.delay_s):
         return
     passes = 0
+    scans: dict[Path, ScanResult] = {}
+    sent = 0
     while not stop.is_set():
         began = time.monotonic()
-        sent = play_once(bus, cfg, selection, pacer, stop)
+        sent = play_once(bus, cfg, selection, pacer, stop, scans)
         passes += 1
         log.info(
             "pass %d: sent %d messages from %s/ to %s/ in %.2f s (latest send %.1f ms behind schedule)",
@@ -132,10 +148,37 @@ def run(bus: Bus, cfg: ReplayConfig, stop: threading.Event) -> None:
         )
         if not cfg.loop or sent == 0:
             break
+    cut = [(path, scan) for path, scan in scans.items() if scan.stopped_because]
+    if cut:
+        raise TruncatedRecording(
+            f"sent {sent} messages in the last pass, but "
+            + "; ".join(
+                f"{path} is cut short after {describe_span(scan)} ({scan.stopped_because})" for path, scan in cut
+            )
+            + ": the rest was not replayed (`surrogate record --recover FILE` keeps what is intact)"
+        )
+
+
+def _check(path: Path) -> None:
+    try:
+        check_recording(path)
+    except NotARecording as exc:
+        raise RecordingError(str(exc)) from None
+
+
+def recording_file(text: str) -> Path:
+    """argparse type of FILE: the file is checked while the flags are parsed, before the bus is
+    opened, so a wrong path fails at once with the reason."""
+    path = Path(text)
+    try:
+        check_recording(path)
+    except NotARecording as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return path
 
 
 def _arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("files", nargs="+", type=Path, metavar="FILE", help="MCAP recording(s) to play")
+    parser.add_argument("files", nargs="+", type=recording_file, metavar="FILE", help="MCAP recording(s) to play")
     parser.add_argument("--topics", action="append", metavar="GLOB", help="topic glob to replay (repeatable)")
     parser.add_argument(
         "--exclude",
@@ -149,9 +192,12 @@ def main(argv: list[str] | None = None) -> int:
     sys.setswitchinterval(0.001)  # the sending thread wakes on time only if it gets the GIL at once
     try:
         return service_main("replay", ReplayConfig, run, argv, description=__doc__, extra_arguments=_arguments)
+    except TruncatedRecording as exc:
+        log.error("%s", exc)
+        return EXIT_LOST_DATA
     except RecordingError as exc:
-        logging.getLogger("surrogate.replay").error("%s", exc)
-        return 2
+        log.error("%s", exc)
+        return EXIT_NOT_A_RECORDING
 
 
 if __name__ == "__main__":

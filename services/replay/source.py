@@ -12,9 +12,10 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 
 from schemas.registry import DEFAULT_NAMESPACE
+from services.recorder.file_check import NotARecording, check_recording
 from services.recorder.invalid import InvalidSample
 from services.recorder.metadata import METADATA_NAME
-from services.recorder.recover import iter_intact
+from services.recorder.recover import ScanResult, iter_intact
 
 log = logging.getLogger("surrogate.replay")
 
@@ -55,17 +56,26 @@ def _metadata(path: Path) -> list[Metadata]:
         return [r for r in iter_intact(path) if isinstance(r, Metadata)]
 
 
-def read_messages(path: Path) -> Iterator[RecordedMessage]:
+class TruncatedRecording(RecordingError):
+    """A recording cut short: its intact part was replayed, the rest is missing."""
+
+
+def read_messages(path: Path, scan: ScanResult | None = None) -> Iterator[RecordedMessage]:
     """Every message of ``path`` in log-time order. A file without summary (cut short by
-    ``kill -9``) is read front to back up to its last intact chunk, with a warning."""
-    if not path.is_file():
-        raise RecordingError(f"no recording at {path}")
+    ``kill -9``) is read front to back up to its last intact chunk, with a warning; ``scan``
+    (if given) then says how far it got and why it stopped (``complete`` for an indexed file)."""
+    try:
+        check_recording(path)
+    except NotARecording as exc:
+        raise RecordingError(str(exc)) from None
+    scan = scan if scan is not None else ScanResult()
     try:
         with open(path, "rb") as stream:
             reader = make_reader(stream)
             summary = reader.get_summary()
             if summary is None:
                 raise McapError("no summary")
+            scan.complete = True
             for schema, channel, message in reader.iter_messages(log_time_order=True):
                 yield _recorded(schema, channel, message)
             return
@@ -73,13 +83,13 @@ def read_messages(path: Path) -> Iterator[RecordedMessage]:
         log.warning(
             "%s has no index (%s): reading it front to back; `surrogate record --recover` completes it", path, exc
         )
-    yield from _read_front_to_back(path)
+    yield from _read_front_to_back(path, scan)
 
 
-def _read_front_to_back(path: Path) -> Iterator[RecordedMessage]:
+def _read_front_to_back(path: Path, scan: ScanResult) -> Iterator[RecordedMessage]:
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    for record in iter_intact(path):
+    for record in iter_intact(path, scan):
         if isinstance(record, Schema):
             schemas[record.id] = record
         elif isinstance(record, Channel):
