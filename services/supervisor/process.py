@@ -12,6 +12,9 @@ import time
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 
+from services.supervisor.orphan import SUPERVISOR_FD_ENV
+from services.supervisor.orphan_guard import guard_command
+
 TAIL_LINES = 20
 
 
@@ -27,7 +30,14 @@ def resolve_command(argv: Sequence[str]) -> list[str]:
 
 class ServiceProcess:
     """A child process in its own process group (a terminal's Ctrl-C reaches only the supervisor,
-    which stops services in order), with its merged stdout/stderr sent to ``on_line``."""
+    which stops services in order), with its merged stdout/stderr sent to ``on_line``.
+
+    ``lifeline_fd`` is the read end of a pipe whose write end only the supervisor holds: the
+    child inherits it (its number in ``$SURROGATE_SUPERVISOR_FD``) and reads EOF once the
+    supervisor is gone, however it died. The child runs under
+    :mod:`~services.supervisor.orphan_guard` (on Linux SIGTERM when the supervisor dies; then
+    SIGKILL 1.5 s after the pipe's EOF), so a ``kill -9`` of the supervisor leaves no service running.
+    """
 
     def __init__(
         self,
@@ -36,8 +46,10 @@ class ServiceProcess:
         env: Mapping[str, str],
         on_line: Callable[[str, str], None],
         cwd: str | None = None,
+        lifeline_fd: int | None = None,
     ) -> None:
         self.name = name
+        self.lifeline_fd = lifeline_fd
         self.cwd = cwd
         self.argv = list(argv)
         self._env = dict(env)
@@ -53,15 +65,24 @@ class ServiceProcess:
         return self.popen.pid if self.popen is not None else None
 
     def start(self) -> None:
+        """Start the process. Call it from a thread that outlives the child: Linux sends the
+        parent-death signal when the *thread* that forked the child ends."""
         self.tail.clear()
+        argv = guard_command(os.getpid(), self.argv)
+        env = dict(self._env)
+        fds: tuple[int, ...] = ()
+        if self.lifeline_fd is not None:
+            env[SUPERVISOR_FD_ENV] = str(self.lifeline_fd)
+            fds = (self.lifeline_fd,)
         self.popen = subprocess.Popen(
-            self.argv,
-            env=self._env,
+            argv,
+            env=env,
             cwd=self.cwd,
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             start_new_session=True,
+            pass_fds=fds,
         )
         self.started_at = time.monotonic()
         self._pump = threading.Thread(

@@ -102,6 +102,7 @@ class Supervisor:
         self._stopping = False
         self.board = LivelinessBoard(self._on_liveliness)
         env = dict(os.environ if base_env is None else base_env)
+        self._forking_thread: threading.Thread | None = None
         self.managed: dict[str, Managed] = {}
         for name in start_order(stack):
             spec = stack.services[name]
@@ -149,6 +150,9 @@ class Supervisor:
 
     # -- start-up ----------------------------------------------------------------------------------
     def _start(self, m: Managed) -> None:
+        if threading.current_thread() is not self._forking_thread:
+            # PR_SET_PDEATHSIG fires when the forking *thread* ends: only run()'s thread forks
+            raise StartupError(f"{m.name}: services must be started by the thread that runs Supervisor.run")
         try:
             m.process.start()
         except OSError as exc:
@@ -224,6 +228,12 @@ class Supervisor:
         """Start everything, supervise until ``stop`` is set (or ``duration_s`` after all are
         ready), then stop everything. Returns 0, or 1 if start-up failed or a service gave up."""
         force = force or threading.Event()
+        self._forking_thread = threading.current_thread()
+        # a pipe nobody writes to: services inherit its read end and read EOF once this process
+        # is gone and the kernel has closed the write end (services.supervisor.orphan)
+        lifeline_read, lifeline_write = os.pipe()
+        for m in self.managed.values():
+            m.process.lifeline_fd = lifeline_read
         t0 = time.monotonic()
         status = 0
         try:
@@ -252,6 +262,8 @@ class Supervisor:
             status = 1
         finally:
             self.stop_all(force)
+            os.close(lifeline_write)
+            os.close(lifeline_read)
         return status
 
     # -- shutdown ----------------------------------------------------------------------------------
