@@ -200,7 +200,7 @@ def test_run_records_the_bus_and_declares_liveliness_after_subscribing(tmp_path:
     stop = threading.Event()
     cfg = RecorderConfig(out=str(tmp_path / "run.mcap"), metadata=["seed=5"])  # type: ignore[arg-type]
     paths: list[Path] = []
-    worker = threading.Thread(target=lambda: paths.extend(run(bus, cfg, stop)))
+    worker = threading.Thread(target=lambda: paths.extend(run(bus, cfg, stop).paths))
     worker.start()
     deadline = time.monotonic() + 5
     while "recorder" not in bus.alive_services():

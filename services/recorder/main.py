@@ -16,10 +16,10 @@ import argparse
 import gc
 import logging
 import os
-import queue
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
@@ -28,19 +28,17 @@ from services.bus_api import Bus, BusError
 from services.clock import SimClock
 from services.config import add_bus_arguments, bus_config_from_args
 from services.logs import setup_logging
-from services.recorder.file_check import NotARecording
+from services.recorder.backlog import DEFAULT_MAX_QUEUE_MB, Backlog
 from services.recorder.metadata import load_metadata_file, parse_pairs, recording_metadata
-from services.recorder.recover import recover
+from services.recorder.recover import EXIT_LOST_DATA, recover_command
 from services.recorder.writer import COMPRESSION, McapRecording, WriterSettings, part_path
 from services.runtime import Heartbeat, add_config_arguments, config_overrides, install_stop_signals
 
 SERVICE = "recorder"
-EXIT_NOT_A_RECORDING = 2
-EXIT_LOST_DATA = 3
-"""Exit status when data was lost: a recovered file that was cut short, a recording that dropped
-samples (as ``mcap recover`` exits 3 when it lost data)."""
-BACKLOG_DEGRADED = 20_000
-"""Queued samples above which the heartbeat reports ``degraded`` (the disk is not keeping up)."""
+DEGRADED_FILL = 0.8
+"""Queue fill (fraction of its bound) above which the heartbeat reports ``degraded``."""
+DEGRADED_AFTER_DROP_S = 10.0
+"""The heartbeat stays ``degraded`` this long after the latest drop [s]."""
 GIL_SWITCH_INTERVAL_S = 0.001
 """The transport thread stamps receive times only once it holds the GIL; Python's default 5 ms
 switch interval would let the writer thread delay those stamps by up to 5 ms."""
@@ -62,6 +60,15 @@ class RecorderConfig(BaseModel):
     flush_period_s: float = Field(0.5, gt=0, le=1.0, description="close the open chunk at least this often [s]")
     split_size: float = Field(0.0, ge=0, description="start a new file after this many MB (0: never)")
     split_duration: float = Field(0.0, ge=0, description="start a new file after this many seconds (0: never)")
+    max_queue_mb: float = Field(
+        DEFAULT_MAX_QUEUE_MB,
+        gt=0,
+        description="bound of the queue between bus and disk [MB]; past it images and states are dropped "
+        "before commands, intents and EEG, every drop counted",
+    )
+    fsync_every: float = Field(
+        0.0, ge=0, description="fsync the file at least every S seconds, bounding what a power cut loses (0: never)"
+    )
     metadata: dict[str, str] = Field(default_factory=dict, description="KEY=VALUE entries for the metadata record")
     metadata_file: str = Field("", description="JSON or YAML mapping added to the metadata record (stack, seeds)")
 
@@ -85,6 +92,7 @@ class RecorderConfig(BaseModel):
             flush_period_s=self.flush_period_s,
             split_size_bytes=int(self.split_size * 1e6),
             split_duration_s=self.split_duration,
+            fsync_every_s=self.fsync_every,
         )
 
     def output_path(self, namespace: str) -> Path:
@@ -104,86 +112,107 @@ class RecorderConfig(BaseModel):
         return entries | self.metadata
 
 
-def run(bus: Bus, cfg: RecorderConfig, stop: threading.Event, argv: list[str] | None = None) -> list[Path]:
-    """Record until ``stop`` is set; returns the files written.
+@dataclass(frozen=True)
+class Recorded:
+    """What :func:`run` wrote and what its queue bound made it drop."""
 
-    The transport thread only enqueues ``(key, payload, receive_ns)``; this thread validates and
+    paths: list[Path]
+    dropped: dict[str, int]
+    """Key → samples dropped (empty: nothing was lost)."""
+
+    def describe_drops(self, max_queue_mb: float) -> str:
+        per_key = ", ".join(f"{key} {n}" for key, n in sorted(self.dropped.items(), key=lambda kv: -kv[1]))
+        return (
+            f"dropped {sum(self.dropped.values())} samples ({per_key}): the queue reached its bound of "
+            f"{max_queue_mb:g} MB because the disk did not keep up (raise --max-queue-mb, lower --zstd-level, "
+            "or record fewer keys)"
+        )
+
+
+def run(bus: Bus, cfg: RecorderConfig, stop: threading.Event, argv: list[str] | None = None) -> Recorded:
+    """Record until ``stop`` is set; returns the files written and the samples dropped.
+
+    The transport thread only enqueues ``(key, payload, receive_ns)`` into a :class:`Backlog`
+    bounded to ``max_queue_mb`` (its docstring states the drop policy); this thread validates and
     writes, so a slow disk delays the file, never the bus. The liveliness token is declared once
     the subscription is in place, so whoever waits for it misses nothing.
     """
     metadata = recording_metadata(bus.namespace, cfg.user_metadata(), argv)
     metadata["recorder_config"] = cfg.model_dump_json()
     recording = McapRecording(cfg.output_path(bus.namespace), bus.namespace, metadata, cfg.settings())
-    samples: queue.SimpleQueue[tuple[str, bytes, int]] = queue.SimpleQueue()
+    backlog = Backlog(int(cfg.max_queue_mb * 1e6), bus.namespace)
 
     def enqueue(key: str, payload: bytes) -> None:
-        samples.put((key, payload, time.time_ns()))
+        backlog.put(key, payload, time.time_ns())
 
     cancel = bus.subscribe_raw("**", enqueue)
     undeclare = bus.declare_alive(SERVICE)
     clock = SimClock(bus)
     heartbeat = Heartbeat(bus, SERVICE, clock.now_ns).start()
+    reporter = _Reporter(heartbeat, recording, backlog)
     gc.collect()
     gc.freeze()  # a full collection over the imported modules would stall receive stamps ~30 ms
-    log.info("recording %s/** to %s", bus.namespace, recording.current_path)
+    log.info("recording %s/** to %s (queue bound %g MB)", bus.namespace, recording.current_path, cfg.max_queue_mb)
     try:
         while not stop.is_set():
             wait_s = recording.flush_if_due()
-            try:
-                key, payload, receive_ns = samples.get(timeout=min(wait_s, 0.1))
-            except queue.Empty:
-                _report(heartbeat, recording, samples.qsize())
-                continue
-            recording.write(key, payload, receive_ns)
-            if recording.counts.messages % 1000 == 0:
-                _report(heartbeat, recording, samples.qsize())
+            sample = backlog.get(timeout_s=min(wait_s, 0.1))
+            if sample is not None:
+                recording.write(sample.key, sample.payload, sample.receive_ns)
+            reporter.maybe_report()
     finally:
         cancel()
-        while True:  # what arrived before the cancel is still recorded
-            try:
-                recording.write(*samples.get_nowait())
-            except queue.Empty:
-                break
+        while (sample := backlog.get_nowait()) is not None:  # what arrived before the cancel is still recorded
+            recording.write(sample.key, sample.payload, sample.receive_ns)
+        recording.counts.dropped.update(backlog.drops_snapshot())
         paths = recording.close()
+        reporter.report()
+        heartbeat.beat()  # the final counts reach diag/recorder even if the last period was short
         heartbeat.stop()
         clock.close()
         undeclare()
         invalid = sum(recording.counts.invalid.values())
         log.info(
-            "wrote %d messages (%d invalid) on %d keys to %s",
+            "wrote %d messages (%d invalid, %d dropped) on %d keys to %s",
             recording.counts.messages,
             invalid,
+            backlog.dropped_total,
             len(recording.counts.written) + len(recording.counts.invalid),
             ", ".join(map(str, paths)),
         )
-    return paths
+    return Recorded(paths, backlog.drops_snapshot())
 
 
-def _report(heartbeat: Heartbeat, recording: McapRecording, backlog: int) -> None:
-    heartbeat.state = "degraded" if backlog > BACKLOG_DEGRADED else "running"
-    heartbeat.detail = (
-        f"{recording.current_path.name}: {recording.counts.messages} messages, "
-        f"{sum(recording.counts.invalid.values())} invalid, backlog {backlog}"
-    )
+class _Reporter:
+    """Keeps ``diag/recorder``'s state and detail current (about every 0.25 s)."""
 
+    PERIOD_S = 0.25
 
-def recover_command(source: Path, output: Path | None) -> int:
-    """``surrogate record --recover FILE``: 0 if FILE was complete, 3 if it was cut short (the
-    intact part is written, the rest is lost, as ``mcap recover`` exits 3), 2 if it is not a
-    recording (nothing is written)."""
-    try:
-        report = recover(source, output)
-    except NotARecording as exc:
-        print(f"surrogate record --recover: {exc}; nothing written", file=sys.stderr)
-        return EXIT_NOT_A_RECORDING
-    except (OSError, ValueError) as exc:
-        print(f"surrogate record --recover: cannot recover {source}: {exc}", file=sys.stderr)
-        return EXIT_NOT_A_RECORDING
-    if report.lost_data:
-        print(f"surrogate record --recover: {report.describe()}", file=sys.stderr)
-        return EXIT_LOST_DATA
-    print(report.describe())
-    return 0
+    def __init__(self, heartbeat: Heartbeat, recording: McapRecording, backlog: Backlog) -> None:
+        self._heartbeat, self._recording, self._backlog = heartbeat, recording, backlog
+        self._last_s = 0.0
+        self._last_dropped = 0
+        self._last_drop_s = -1e9
+
+    def maybe_report(self) -> None:
+        if time.monotonic() - self._last_s >= self.PERIOD_S:
+            self.report()
+
+    def report(self) -> None:
+        now = self._last_s = time.monotonic()
+        backlog, counts = self._backlog, self._recording.counts
+        dropped = backlog.dropped_total
+        if dropped != self._last_dropped:
+            self._last_dropped, self._last_drop_s = dropped, now
+        full = backlog.size_bytes > DEGRADED_FILL * backlog.max_bytes
+        self._heartbeat.state = "degraded" if full or now - self._last_drop_s < DEGRADED_AFTER_DROP_S else "running"
+        drops = ", ".join(f"{bus_key} {n}" for bus_key, n in backlog.drops_snapshot().items())
+        self._heartbeat.detail = (
+            f"{self._recording.current_path.name}: {counts.messages} messages, "
+            f"{sum(counts.invalid.values())} invalid, backlog {len(backlog)} "
+            f"({backlog.size_bytes / 1e6:.1f} of {backlog.max_bytes / 1e6:g} MB), "
+            f"dropped {dropped}" + (f" ({drops})" if drops else "")
+        )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -226,7 +255,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     with bus:
         log.info("%s up (pid %d, %s)", SERVICE, os.getpid(), bus.cfg.describe())
-        run(bus, cfg, stop, ["surrogate", "record", *(argv if argv is not None else sys.argv[1:])])
+        recorded = run(bus, cfg, stop, ["surrogate", "record", *(argv if argv is not None else sys.argv[1:])])
+    if recorded.dropped:
+        print(f"surrogate record: {recorded.describe_drops(cfg.max_queue_mb)}", file=sys.stderr)
+        return EXIT_LOST_DATA
     return 0
 
 

@@ -10,6 +10,7 @@ into a new, complete file (same schemas, channels, metadata, messages and timest
 from __future__ import annotations
 
 import struct
+import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,7 +20,7 @@ from mcap.records import Attachment, Channel, DataEnd, Footer, McapRecord, Messa
 from mcap.stream_reader import StreamReader
 from mcap.writer import Writer
 
-from services.recorder.file_check import check_recording
+from services.recorder.file_check import NotARecording, check_recording
 from services.recorder.writer import COMPRESSION, LIBRARY, PROFILE, Compression
 
 
@@ -150,3 +151,27 @@ def recover(source: Path, output: Path | None = None, compression: Compression =
         scan.last_log_time_ns,
         scan.stopped_because,
     )
+
+
+EXIT_NOT_A_RECORDING = 2
+EXIT_LOST_DATA = 3
+"""Exit status when data was lost: a file cut short, a recording that dropped samples (as
+``mcap recover`` exits 3 when it lost data)."""
+
+
+def recover_command(source: Path, output: Path | None) -> int:
+    """``surrogate record --recover FILE``: 0 if FILE was complete, 3 if it was cut short (the
+    intact part is written, the rest is lost), 2 if it is not a recording (nothing is written)."""
+    try:
+        report = recover(source, output)
+    except NotARecording as exc:
+        print(f"surrogate record --recover: {exc}; nothing written", file=sys.stderr)
+        return EXIT_NOT_A_RECORDING
+    except (OSError, ValueError) as exc:
+        print(f"surrogate record --recover: cannot recover {source}: {exc}", file=sys.stderr)
+        return EXIT_NOT_A_RECORDING
+    if report.lost_data:
+        print(f"surrogate record --recover: {report.describe()}", file=sys.stderr)
+        return EXIT_LOST_DATA
+    print(report.describe())
+    return 0

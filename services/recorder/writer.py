@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import time
 from collections import Counter
 from collections.abc import Callable, Mapping
@@ -49,6 +50,9 @@ class WriterSettings:
     flush_period_s: float = 0.5
     split_size_bytes: int = 0
     split_duration_s: float = 0.0
+    fsync_every_s: float = 0.0
+    """``fsync`` the file at a flush at least this long after the last one (0: never, the OS
+    writes dirty pages back by itself). Bounds what a power cut loses to about this long."""
 
     def __post_init__(self) -> None:
         if self.compression not in COMPRESSION:
@@ -59,6 +63,8 @@ class WriterSettings:
             )
         if self.chunk_size_bytes <= 0 or self.split_size_bytes < 0 or self.split_duration_s < 0:
             raise ValueError("chunk size must be positive and split limits non-negative")
+        if self.fsync_every_s < 0:
+            raise ValueError(f"fsync_every_s must be >= 0 s (0: never), got {self.fsync_every_s}")
 
     @property
     def splits(self) -> bool:
@@ -85,6 +91,9 @@ class Counts:
     """Wall-clock time [ns] the latest sample was handed to the MCAP writer (its backlog drained)."""
     max_lag_ns: int = 0
     """Longest time [ns] from a sample's receive to its hand-over to the MCAP writer (queueing)."""
+    dropped: Counter[str] = field(default_factory=Counter)
+    """Key → samples the recorder's bounded queue dropped before they reached the writer (set
+    by its owner, :func:`services.recorder.main.run`)."""
 
 
 class _Part:
@@ -112,9 +121,12 @@ class _Part:
     def size_bytes(self) -> int:
         return self.stream.tell()
 
-    def close(self, summary: Mapping[str, str]) -> None:
+    def close(self, summary: Mapping[str, str], fsync: Callable[[int], None] | None = None) -> None:
         self.writer.add_metadata(SUMMARY_NAME, dict(summary))
         self.writer.finish()
+        self.stream.flush()
+        if fsync is not None:  # the summary and footer came after the last periodic fsync
+            fsync(self.stream.fileno())
         self.stream.close()
 
 
@@ -132,6 +144,7 @@ class McapRecording:
         metadata: Mapping[str, str],
         settings: WriterSettings | None = None,
         monotonic: Callable[[], float] = time.monotonic,
+        fsync: Callable[[int], None] = os.fsync,
     ) -> None:
         self.out = out
         self.namespace = namespace
@@ -140,10 +153,12 @@ class McapRecording:
         self.counts = Counts()
         self.paths: list[Path] = []
         self._monotonic = monotonic
+        self._fsync = fsync
         self._invalid_key = f"{namespace}/{INVALID_CHANNEL}"
         self._log_invalid = RateLimitedLog(log, logging.WARNING)
         self._part: _Part | None = None
         self._last_flush = monotonic()
+        self._last_fsync = self._last_flush
         self._open_next()
 
     # -- writing -------------------------------------------------------------------------
@@ -215,11 +230,19 @@ class McapRecording:
         return self.settings.flush_period_s
 
     def flush(self) -> None:
-        """Close the chunk in progress and hand every written byte to the OS."""
-        self._last_flush = self._monotonic()
+        """Close the chunk in progress and hand every written byte to the OS; ``fsync`` too if
+        ``fsync_every_s`` has passed since the last one."""
+        self._last_flush = now = self._monotonic()
         if self._part is not None and self._part.unflushed:
             self._part.writer.flush()
             self._part.unflushed = 0
+            every = self.settings.fsync_every_s
+            if every and now - self._last_fsync >= every:
+                self._sync(self._part)
+                self._last_fsync = now
+
+    def _sync(self, part: _Part) -> None:
+        self._fsync(part.stream.fileno())
 
     def _open_next(self) -> None:
         index = len(self.paths)
@@ -248,8 +271,11 @@ class McapRecording:
                 "last_log_ns": str(c.last_log_ns),
                 "last_write_ns": str(c.last_write_ns),
                 "max_lag_ns": str(c.max_lag_ns),
+                "dropped": str(sum(c.dropped.values())),
+                "dropped_per_key": _json(c.dropped),
                 "closed_ns": str(time.time_ns()),
-            }
+            },
+            self._fsync if self.settings.fsync_every_s else None,
         )
 
     def close(self) -> list[Path]:

@@ -1,0 +1,153 @@
+"""The bounded recorder on the wire: a real router, a recorder process whose writer is slowed to
+~14 MB/s (``--zstd-level 19``, standing in for a slow disk) and a publisher process that floods it
+with camera frames and base velocity commands. Resident memory stays within the bound plus a
+stated margin; no command is lost; the drop counts are exact; heartbeat, summary metadata and
+exit status say so."""
+
+from __future__ import annotations
+
+import json
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections import Counter
+from pathlib import Path
+
+import pytest
+from conftest import REPO, surrogate_command
+from mcap.reader import make_reader
+
+from schemas.health import ServiceHealth
+from services.bus import open_bus
+from services.config import BusConfig
+from services.recorder.metadata import SUMMARY_NAME
+from services.subscription import Received
+
+pytestmark = pytest.mark.slow
+
+BOUND_MB = 16
+MARGIN_MB = 48
+"""Resident memory the recorder may add beyond its queue bound during the flood [MB]; measured
++22-36 MB beyond the bound in 7 runs here. It holds the sample being validated (its JSON and its decoded
+pixels, ~2.5 MB), the open chunk (up to 4 MB) and its compressed copy, frames still in Zenoh's
+receive FIFO (bounded in samples, not bytes, in services/bus.py) before the recorder's thread
+takes them, and the allocator's slack (freed 1.2 MB buffers are not all returned to the OS at
+once). The warm-up fills whole chunks first, so zstd's level-19 tables (~30 MB, sized by the
+chunk) exist before the baseline is read."""
+
+
+def rss_kb(pid: int, field: str = "VmRSS") -> int:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1])
+    raise LookupError(field)
+
+
+def flood(env: dict[str, str], images: int, commands_per_image: int) -> Counter[str]:
+    result = subprocess.run(
+        [
+            sys.executable,
+            str(REPO / "tests" / "flood_peer.py"),
+            "--images",
+            str(images),
+            "--commands-per-image",
+            str(commands_per_image),
+        ],
+        cwd=REPO,
+        env={**env, "PYTHONPATH": str(REPO)},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    return Counter(json.loads(result.stdout.strip().splitlines()[-1])["sent"])
+
+
+def test_a_flooded_recorder_stays_bounded_keeps_every_command_and_counts_every_drop(
+    tmp_path: Path, router: BusConfig, bus_env: dict[str, str]
+) -> None:
+    out = tmp_path / "flood.mcap"
+    recorder = subprocess.Popen(
+        surrogate_command(
+            "record",
+            "--out",
+            str(out),
+            "--max-queue-mb",
+            str(BOUND_MB),
+            "--zstd-level",
+            "19",
+            "--flush-period-s",
+            "0.5",
+        ),
+        cwd=REPO,
+        env={**bus_env, "SURROGATE_LOG": "INFO"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    heartbeats: list[ServiceHealth] = []
+    try:
+        with open_bus(router) as bus:
+            deadline = time.monotonic() + 20
+            while "recorder" not in bus.alive_services(timeout=0.5):
+                assert time.monotonic() < deadline and recorder.poll() is None, "the recorder did not come up"
+
+            def on_heartbeat(item: Received) -> None:
+                assert isinstance(item.message, ServiceHealth)
+                heartbeats.append(item.message)
+
+            bus.subscribe("diag/{service}", "recorder", callback=on_heartbeat)
+            sent = flood(bus_env, images=10, commands_per_image=5)  # warm-up: full chunks, zstd sized for them
+            time.sleep(2.0)
+            baseline_kb = rss_kb(recorder.pid)
+            Path(f"/proc/{recorder.pid}/clear_refs").write_text("5")  # reset the peak (VmHWM) to now
+            peak_kb = [baseline_kb]
+            sampling = threading.Event()
+
+            def sample_rss() -> None:
+                while not sampling.wait(0.005):
+                    peak_kb[0] = max(peak_kb[0], rss_kb(recorder.pid))
+
+            sampler = threading.Thread(target=sample_rss, daemon=True)
+            sampler.start()
+            sent += flood(bus_env, images=100, commands_per_image=20)
+            time.sleep(1.5)  # a heartbeat during the backlog
+            sampling.set()
+            sampler.join()
+            peak_kb[0] = max(peak_kb[0], rss_kb(recorder.pid, "VmHWM"))
+            recorder.send_signal(signal.SIGINT)
+            _, stderr = recorder.communicate(timeout=120)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+            recorder.wait()
+
+    image_key, command_key = "surrogate/sim/camera/rgb", "surrogate/cmd/base_velocity"
+    with open(out, "rb") as stream:
+        reader = make_reader(stream)
+        written = Counter(channel.topic for _, channel, _ in reader.iter_messages())
+        summary = {m.name: m.metadata for m in reader.iter_metadata()}[SUMMARY_NAME]
+    dropped = json.loads(summary["dropped_per_key"])
+    growth_mb = (peak_kb[0] - baseline_kb) / 1e3
+    print(
+        f"sent {dict(sent)}; written {dict(written)}; dropped {dropped}; "
+        f"resident memory {baseline_kb / 1e3:.0f} MB before the flood, peak +{growth_mb:.1f} MB (bound {BOUND_MB} MB)"
+    )
+    assert written[command_key] == sent[command_key] and dropped.get(command_key, 0) == 0, "a command was lost"
+    assert dropped[image_key] > 0, "the flood did not reach the bound: the test shows nothing"
+    for key, count in sent.items():
+        assert written[key] + dropped.get(key, 0) == count, f"{key}: the books do not balance"
+    assert summary["dropped"] == str(sum(dropped.values()))
+    assert growth_mb <= BOUND_MB + MARGIN_MB
+
+    assert recorder.returncode == 3, stderr
+    assert re.search(rf"dropped {sum(dropped.values())} samples \(.*{image_key} {dropped[image_key]}\b", stderr), stderr
+    assert "--max-queue-mb" in stderr
+    total = sum(dropped.values())
+    beats = [
+        h for h in heartbeats if f"dropped {total} (" in h.detail and f"{image_key} {dropped[image_key]}" in h.detail
+    ]
+    assert beats and all(h.state == "degraded" for h in beats), [h.detail for h in heartbeats]
