@@ -48,6 +48,18 @@ def recorded_namespace(path: Path) -> str:
     return DEFAULT_NAMESPACE
 
 
+def recorded_keys(path: Path) -> set[str]:
+    """The keys (channel topics) of ``path``: from its summary, or front to back if it has none."""
+    try:
+        with open(path, "rb") as stream:
+            summary = make_reader(stream).get_summary()
+        if summary is not None:
+            return {channel.topic for channel in summary.channels.values()}
+    except (McapError, ValueError, OSError, AssertionError):
+        pass
+    return {record.topic for record in iter_intact(path) if isinstance(record, Channel)}
+
+
 def _metadata(path: Path) -> list[Metadata]:
     try:
         with open(path, "rb") as stream:
