@@ -31,7 +31,7 @@ pytestmark = pytest.mark.slow
 BOUND_MB = 16
 MARGIN_MB = 48
 """Resident memory the recorder may add beyond its queue bound during the flood [MB]; measured
-+22-36 MB beyond the bound in 7 runs here. It holds the sample being validated (its JSON and its decoded
++22-36 MB beyond the bound in 6 runs here. It holds the sample being validated (its JSON and its decoded
 pixels, ~2.5 MB), the open chunk (up to 4 MB) and its compressed copy, frames still in Zenoh's
 receive FIFO (bounded in samples, not bytes, in services/bus.py) before the recorder's thread
 takes them, and the allocator's slack (freed 1.2 MB buffers are not all returned to the OS at
