@@ -194,3 +194,36 @@ def test_tcp_probe_sees_a_listening_router_and_refuses_nothing_it_cannot_probe()
         assert tcp_probe([f"tls/127.0.0.1:{free_port()}", f"tcp/127.0.0.1:{port}"])()
     assert not tcp_probe([f"tcp/127.0.0.1:{free_port()}"])()
     assert tcp_probe(["unixsock-stream//tmp/router.sock"])()  # cannot probe: never says gone
+
+
+def test_the_recorder_closes_its_file_and_exits_when_the_supervisor_pipe_reads_eof(
+    tmp_path: Path, bus_env: dict[str, str]
+) -> None:
+    """The portable path, without the guard: only the lifeline pipe tells the recorder."""
+    read_end, write_end = os.pipe()
+    out = tmp_path / "run.mcap"
+    recorder = subprocess.Popen(
+        [sys.executable, "-m", "services.cli", "record", "--out", str(out)],
+        cwd=REPO,
+        env={**bus_env, "SURROGATE_SUPERVISOR_FD": str(read_end), "SURROGATE_LOG": "INFO"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        pass_fds=(read_end,),
+    )
+    os.close(read_end)
+    try:
+        deadline = time.monotonic() + 20
+        while not out.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        assert recorder.poll() is None, "the recorder stopped before its supervisor went"
+        os.close(write_end)  # the supervisor is gone
+        output, _ = recorder.communicate(timeout=10)
+    finally:
+        if recorder.poll() is None:
+            recorder.kill()
+            recorder.wait()
+    assert recorder.returncode == 0, output
+    assert "the supervisor that started this service is gone" in output
+    assert out.read_bytes().endswith(b"\x89MCAP0\r\n"), "the recording was not closed"

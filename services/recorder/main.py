@@ -33,6 +33,7 @@ from services.recorder.metadata import load_metadata_file, parse_pairs, recordin
 from services.recorder.recover import EXIT_LOST_DATA, recover_command
 from services.recorder.writer import COMPRESSION, McapRecording, WriterSettings, part_path
 from services.runtime import Heartbeat, add_config_arguments, config_overrides, install_stop_signals
+from services.supervisor.orphan import watch_orphaning
 
 SERVICE = "recorder"
 DEGRADED_FILL = 0.8
@@ -255,7 +256,11 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     with bus:
         log.info("%s up (pid %d, %s)", SERVICE, os.getpid(), bus.cfg.describe())
-        recorded = run(bus, cfg, stop, ["surrogate", "record", *(argv if argv is not None else sys.argv[1:])])
+        stop_watching = watch_orphaning(stop.set, bus.cfg.connect)  # supervisor gone, router gone for good
+        try:
+            recorded = run(bus, cfg, stop, ["surrogate", "record", *(argv if argv is not None else sys.argv[1:])])
+        finally:
+            stop_watching()
     if recorded.dropped:
         print(f"surrogate record: {recorded.describe_drops(cfg.max_queue_mb)}", file=sys.stderr)
         return EXIT_LOST_DATA
