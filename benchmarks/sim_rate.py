@@ -153,13 +153,13 @@ def probe(out: Path, seconds: float) -> None:
     out.write_text(json.dumps(arrivals))
 
 
-def stalled(key_names: list[str]) -> None:
+def stalled() -> None:
     """A subscriber to the camera keys; the benchmark stops it with SIGSTOP once it is up."""
     from services.bus import open_bus
     from services.config import BusConfig
 
     with open_bus(BusConfig(connect=(os.environ["SURROGATE_CONNECT"],), wait_for_router_s=30)) as bus:
-        subs = [bus.subscribe(name) for name in key_names]
+        subs = [bus.subscribe("sim/camera/rgb"), bus.subscribe("sim/camera/depth")]
         undeclare = bus.declare_alive("bench_stalled")
         signal.sigwait([signal.SIGTERM])
         undeclare()
@@ -250,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
         probe(args.out, args.seconds)
         return 0
     if args.role == "stalled":
-        stalled(["sim/camera/rgb", "sim/camera/depth"])
+        stalled()
         return 0
     runs: dict[str, list[float]] = {"physics_rtf": [], "publish_rtf": [], "camera_fps": [], "full_rtf": []}
     for i in range(args.repeats):

@@ -37,10 +37,10 @@ HEALTH_PREFIX = "health"
 """Liveliness tokens live at ``<ns>/health/<service>`` (a separate key space from pub/sub)."""
 LOCKSTEP_PREFIX = "lockstep"
 """Lockstep participants declare a liveliness token ``<ns>/lockstep/<participant>/<period_ns>``."""
-
-USER_STANDIN_SERVICES = ("user", "eeg")
-"""Services that stand in for the person (what the user sees and attends, the EEG of their brain):
-they may read ``user/attention`` and ``truth/*`` as a person sees the room."""
+CLOCK_TOPIC = "sim/clock"
+"""The topic whose stamps *are* sim time (replay treats it apart: kept, or synthesised)."""
+HEARTBEAT_TOPIC = "diag/{service}"
+"""Every service's heartbeat (replay leaves recorded ones out by default)."""
 
 TRUTH_ENTITIES: tuple[str, ...] = (
     "base",
@@ -117,12 +117,17 @@ class Topic:
             raise KeyError_(f"topic {self.name!r} takes no parameter, got {param!r}")
         return f"{namespace}/{name}"
 
+    @property
+    def name_glob(self) -> str:
+        """The name with its placeholder as ``*`` (``cmd/joints/*``), for globs over topic names."""
+        if self.placeholder is None:
+            return self.name
+        return self.name.replace("{" + self.placeholder + "}", "*")
+
     def wildcard(self, namespace: str = DEFAULT_NAMESPACE) -> str:
         """Key expression matching every instance, e.g. ``surrogate/cmd/joints/*``."""
         check_namespace(namespace)
-        if self.placeholder is None:
-            return f"{namespace}/{self.name}"
-        return f"{namespace}/" + self.name.replace("{" + self.placeholder + "}", "*")
+        return f"{namespace}/{self.name_glob}"
 
     def match(self, name: str) -> str | bool | None:
         """The placeholder value if ``name`` (without namespace) is an instance of this topic;
@@ -168,7 +173,7 @@ JOINT_COMMAND_OWNERS: tuple[tuple[str, str], ...] = (
 TOPICS: tuple[Topic, ...] = (
     # simulator
     Topic(
-        "sim/clock",
+        CLOCK_TOPIC,
         Clock,
         200.0,
         "sim",
@@ -287,7 +292,7 @@ TOPICS: tuple[Topic, ...] = (
         owners=JOINT_COMMAND_OWNERS,
     ),
     # diagnostics and lockstep
-    Topic("diag/{service}", ServiceHealth, 1.0, "*", L, "Heartbeat with rejected/dropped counters."),
+    Topic(HEARTBEAT_TOPIC, ServiceHealth, 1.0, "*", L, "Heartbeat with rejected/dropped counters."),
     Topic(
         "lockstep/ack",
         LockstepAck,

@@ -150,6 +150,9 @@ def service_main(
         return 2
     with bus:
         undeclare = bus.declare_alive(name)
+        from services.supervisor.orphan import watch_orphaning
+
+        stop_watching = watch_orphaning(stop.set, bus.cfg.connect)  # supervisor gone, or the router for good
         clock = bus.sim_clock()
         heartbeat = Heartbeat(bus, name, clock.now_ns).start()
         log.info("%s up (pid %d, %s)", name, os.getpid(), bus.cfg.describe())
@@ -157,6 +160,7 @@ def service_main(
             run(bus, cfg, stop)
         finally:
             heartbeat.stop()
+            stop_watching()
             undeclare()
             log.info("%s stopped", name)
     return 0

@@ -30,7 +30,8 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from schemas.bci import Attention, Intent
+from schemas.bci import Attention, Intent, SsvepScores
+from schemas.robot import Clock
 from services.experiments.bci_online_metrics import AttentionEvent, IntentEvent, figures_of, score_session
 from services.experiments.harness import REPO, RunContext, RunSpec, read_recording, run_stack, service
 from services.experiments.seeds import parse_seeds
@@ -224,13 +225,13 @@ def score_recording(cfg: OnlineConfig, recording: Path) -> dict[str, Any]:
     intents: list[IntentEvent] = []
     scores = 0
     last_s = 0.0
-    for item in read_recording(recording, {"user/attention", "bci/intent", "bci/scores", "sim/clock"}):
+    for item in read_recording(recording, types=(Attention, Intent, SsvepScores, Clock)):
         stamp_s = item.message.header.stamp_ns * 1e-9  # type: ignore[attr-defined]
         if isinstance(item.message, Attention):
             attention.append(AttentionEvent(stamp_s, item.message.stimulus_id, item.message.intention))
         elif isinstance(item.message, Intent):
             intents.append(IntentEvent(stamp_s, item.message.stimulus_id))
-        elif item.topic == "bci/scores":
+        elif isinstance(item.message, SsvepScores):
             scores += 1
         else:
             last_s = max(last_s, stamp_s)

@@ -259,9 +259,12 @@ class Recorded:
     log_time_ns: int
 
 
-def read_recording(path: Path, topics: set[str] | None = None) -> Iterator[Recorded]:
+def read_recording(
+    path: Path, topics: set[str] | None = None, types: tuple[type[Message], ...] | None = None
+) -> Iterator[Recorded]:
     """Every valid message of a recording (official MCAP reader), decoded into its model, in log
-    order; ``topics`` keeps only those registry topic names. Invalid samples are skipped."""
+    order; ``topics`` keeps only those registry topic names, ``types`` only those message types.
+    Invalid samples are skipped."""
     from services.codec import DecodeError, decode
     from services.replay.source import read_messages, recorded_namespace
 
@@ -274,6 +277,8 @@ def read_recording(path: Path, topics: set[str] | None = None) -> Iterator[Recor
         except LookupError:
             continue
         if topics is not None and name not in topics:
+            continue
+        if types is not None and topic_for_key(item.key, namespace).model not in types:
             continue
         try:
             decoded = decode(item.key, item.data, namespace)

@@ -10,6 +10,7 @@ into a new, complete file (same schemas, channels, metadata, messages and timest
 from __future__ import annotations
 
 import struct
+import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +20,7 @@ from mcap.records import Attachment, Channel, DataEnd, Footer, McapRecord, Messa
 from mcap.stream_reader import StreamReader
 from mcap.writer import Writer
 
+from services.recorder.file_check import NotARecording, check_recording
 from services.recorder.writer import COMPRESSION, LIBRARY, PROFILE, Compression
 
 
@@ -30,6 +32,7 @@ class ScanResult:
     """``True`` if the data section ended properly (the file was closed)."""
     stopped_because: str = ""
     messages: int = 0
+    first_log_time_ns: int | None = None
     last_log_time_ns: int | None = None
 
 
@@ -45,6 +48,8 @@ def iter_intact(path: Path, scan: ScanResult | None = None) -> Iterator[McapReco
                     return  # the summary section only repeats what came before
                 if isinstance(record, Message):
                     scan.messages += 1
+                    first = scan.first_log_time_ns
+                    scan.first_log_time_ns = record.log_time if first is None else min(first, record.log_time)
                     last = scan.last_log_time_ns
                     scan.last_log_time_ns = record.log_time if last is None else max(last, record.log_time)
                 if isinstance(record, Schema | Channel | Message | Metadata | Attachment):
@@ -62,12 +67,32 @@ class RecoveryReport:
     messages: int
     channels: int
     was_complete: bool
+    first_log_time_ns: int | None
     last_log_time_ns: int | None
     stopped_because: str
 
+    @property
+    def lost_data(self) -> bool:
+        """The source was cut short: whatever followed its last intact record is gone."""
+        return not self.was_complete
+
     def describe(self) -> str:
-        state = "was already complete" if self.was_complete else f"was cut short ({self.stopped_because or 'EOF'})"
-        return f"{self.source} {state}; wrote {self.messages} messages on {self.channels} channels to {self.output}"
+        wrote = f"wrote {self.messages} messages on {self.channels} channels to {self.output}"
+        if self.was_complete:
+            return f"{self.source} was already complete; {wrote}"
+        return (
+            f"{self.source} was cut short ({self.stopped_because or 'EOF'}); recovered {describe_span(self)}; "
+            f"{wrote}; whatever followed is lost"
+        )
+
+
+def describe_span(scan: ScanResult | RecoveryReport) -> str:
+    """``"1520 messages, 3.42 s of log time"`` (what a front-to-back read got)."""
+    messages = scan.messages
+    if scan.first_log_time_ns is None or scan.last_log_time_ns is None:
+        return f"{messages} messages"
+    span_s = (scan.last_log_time_ns - scan.first_log_time_ns) * 1e-9
+    return f"{messages} messages, {span_s:.2f} s of log time"
 
 
 def default_recovered_path(source: Path) -> Path:
@@ -76,9 +101,11 @@ def default_recovered_path(source: Path) -> Path:
 
 def recover(source: Path, output: Path | None = None, compression: Compression = "zstd") -> RecoveryReport:
     """Rewrite the intact part of ``source`` as a complete MCAP file (default
-    ``<stem>.recovered.mcap`` beside it). Streams: memory use does not grow with the file."""
-    if not source.is_file():
-        raise FileNotFoundError(f"no recording at {source}")
+    ``<stem>.recovered.mcap`` beside it). Streams: memory use does not grow with the file.
+
+    Raises :class:`~services.recorder.file_check.NotARecording` (and writes nothing) when
+    ``source`` is missing, empty or not MCAP; the report's ``lost_data`` says it was cut short."""
+    check_recording(source)
     output = output or default_recovered_path(source)
     if output.resolve() == source.resolve():
         raise ValueError(f"the recovered file must not overwrite its source {source}; choose another output")
@@ -115,5 +142,36 @@ def recover(source: Path, output: Path | None = None, compression: Compression =
         )
         writer.finish()
     return RecoveryReport(
-        source, output, written, len(channel_ids), scan.complete, scan.last_log_time_ns, scan.stopped_because
+        source,
+        output,
+        written,
+        len(channel_ids),
+        scan.complete,
+        scan.first_log_time_ns,
+        scan.last_log_time_ns,
+        scan.stopped_because,
     )
+
+
+EXIT_NOT_A_RECORDING = 2
+EXIT_LOST_DATA = 3
+"""Exit status when data was lost: a file cut short, a recording that dropped samples (as
+``mcap recover`` exits 3 when it lost data)."""
+
+
+def recover_command(source: Path, output: Path | None) -> int:
+    """``surrogate record --recover FILE``: 0 if FILE was complete, 3 if it was cut short (the
+    intact part is written, the rest is lost), 2 if it is not a recording (nothing is written)."""
+    try:
+        report = recover(source, output)
+    except NotARecording as exc:
+        print(f"surrogate record --recover: {exc}; nothing written", file=sys.stderr)
+        return EXIT_NOT_A_RECORDING
+    except (OSError, ValueError) as exc:
+        print(f"surrogate record --recover: cannot recover {source}: {exc}", file=sys.stderr)
+        return EXIT_NOT_A_RECORDING
+    if report.lost_data:
+        print(f"surrogate record --recover: {report.describe()}", file=sys.stderr)
+        return EXIT_LOST_DATA
+    print(report.describe())
+    return 0
