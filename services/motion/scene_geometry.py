@@ -1,0 +1,103 @@
+"""Where the seed-000 targets lie in the actor's chest frame, for the iCub and for a human actor.
+
+The iCub's targets come from :mod:`sim.layout` and :mod:`sim.people` (the robot at
+``ACTOR_STANCE``, facing the round table): the placing spots P1-P3, the partners' heads and
+receiving hands, and where the object starts. The human actor's scene is the same scene scaled
+about the shoulders by ``L_human / L_robot`` (:class:`~services.motion.workspace_map.WorkspaceMap`),
+so a human path mapped into the robot's workspace ends where the robot's targets are.
+All points [m] in the chest frame (x forward, y left, z up).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from services.motion.actions import PARTNER_OF_SIDE, SIDES, SPOT_OF_SIDE, Action, Side
+from services.motion.workspace_map import ICUB_CHEST_IN_BASE_M, WorkspaceMap
+from sim import layout as L
+from sim.people import HEAD_CENTRE, SHOULDER, arm_points
+
+BASE_HEIGHT_M = 0.64
+"""The iCub's base frame above the floor, standing (free base, legs straight) [m]."""
+WRIST_ABOVE_SPOT_M = 0.09
+"""Wrist height above the table when the held can stands on a spot [m] (robot scale)."""
+HANDOVER_REACH = 0.8
+"""For giving, the wrist is held out to this fraction of the arm's length from the shoulder."""
+OBJECT_START_ROBOT_M = np.array([0.17, -0.10, -0.18])
+"""The wrist holding the object at motion onset (after the grasp, in front of the right side) [m]."""
+
+
+def _chest_origin_world() -> np.ndarray:
+    s = L.ACTOR_STANCE
+    offset = np.array(
+        [
+            np.cos(s.yaw) * ICUB_CHEST_IN_BASE_M[0] - np.sin(s.yaw) * ICUB_CHEST_IN_BASE_M[1],
+            np.sin(s.yaw) * ICUB_CHEST_IN_BASE_M[0] + np.cos(s.yaw) * ICUB_CHEST_IN_BASE_M[1],
+            ICUB_CHEST_IN_BASE_M[2],
+        ]
+    )
+    return np.array([s.x, s.y, BASE_HEIGHT_M]) + offset
+
+
+def world_to_chest(p_world: np.ndarray) -> np.ndarray:
+    """A world point (3,) [m] in the iCub's chest frame at ``ACTOR_STANCE`` [m]."""
+    d = np.asarray(p_world, float) - _chest_origin_world()
+    c, s = np.cos(L.ACTOR_STANCE.yaw), np.sin(L.ACTOR_STANCE.yaw)
+    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
+
+
+def _seat_point(stance: L.Stance, local: np.ndarray) -> np.ndarray:
+    c, s = np.cos(stance.yaw), np.sin(stance.yaw)
+    return np.array([stance.x + c * local[0] - s * local[1], stance.y + s * local[0] + c * local[1], local[2]])
+
+
+@dataclass(frozen=True)
+class ActionTargets:
+    """What one action looks at and where the wrist goes, in one actor's chest frame [m]."""
+
+    object_m: np.ndarray
+    """Wrist at motion onset, holding the object (3,)."""
+    wrist_goal_m: np.ndarray
+    """Final wrist point (3,): above the placing spot, or held out towards the partner."""
+    final_m: np.ndarray
+    """Placing spot (3,) (placing only; the handover point for giving)."""
+    face_m: np.ndarray
+    """The partner's head (3,)."""
+    hand_m: np.ndarray
+    """The partner's receiving hand (3,)."""
+
+
+def robot_targets(action: Action) -> ActionTargets:
+    """Targets of ``action`` for the iCub at ``ACTOR_STANCE``, chest frame [m]."""
+    spot = world_to_chest(np.array(L.placing_spot(SPOT_OF_SIDE[action.side])))
+    seat = L.partner_seat(PARTNER_OF_SIDE[action.side])
+    face = world_to_chest(_seat_point(seat, HEAD_CENTRE))
+    hand = world_to_chest(_seat_point(seat, arm_points(SHOULDER * np.array([1.0, -1.0, 1.0]))[2]))
+    arm = WorkspaceMap()
+    shoulder = np.asarray(arm.robot_shoulder_m)
+    if action.kind == "place":
+        goal = spot + np.array([0.0, 0.0, WRIST_ABOVE_SPOT_M])
+    else:
+        towards = (hand - shoulder) / np.linalg.norm(hand - shoulder)
+        goal = shoulder + HANDOVER_REACH * arm.robot_arm_length_m * towards
+    final = spot if action.kind == "place" else goal
+    return ActionTargets(OBJECT_START_ROBOT_M.copy(), goal, final, face, hand)
+
+
+def human_targets(action: Action, workspace: WorkspaceMap | None = None) -> ActionTargets:
+    """The same targets for the human actor: the robot's scene scaled about the shoulders [m]."""
+    ws = workspace or WorkspaceMap()
+    r = robot_targets(action)
+    return ActionTargets(*(ws.robot_to_human(p) for p in (r.object_m, r.wrist_goal_m, r.final_m, r.face_m, r.hand_m)))
+
+
+def target_bearing_rad(action: Action) -> float:
+    """Bearing of the action's goal (placing spot or partner) from the chest, positive left [rad]."""
+    t = robot_targets(action)
+    p = t.final_m if action.kind == "place" else t.hand_m
+    return float(np.arctan2(p[1], p[0]))
+
+
+SIDE_ORDER: tuple[Side, ...] = SIDES
