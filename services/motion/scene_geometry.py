@@ -20,7 +20,7 @@ from sim import layout as L
 from sim.people import HEAD_CENTRE, SHOULDER, arm_points
 
 BASE_HEIGHT_M = 0.64
-"""The iCub's base frame above the floor, standing (free base, legs straight) [m]."""
+"""The iCub's base frame above the floor on the planar base (feet hovering 1 cm) [m]; 1 cm lower standing on a free base."""
 WRIST_ABOVE_SPOT_M = 0.09
 """Wrist height above the table when the held can stands on a spot [m] (robot scale)."""
 HANDOVER_REACH = 0.8

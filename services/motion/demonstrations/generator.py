@@ -49,12 +49,12 @@ class GeneratorSettings:
     hold_s: tuple[float, float] = (0.25, 0.40)
     """Still time after arrival: the can set down (place), the hand held out (give)."""
     duration_cv: float = 0.08
-    speed_peak_fraction: tuple[float, float] = (0.36, 0.43)
+    speed_peak_fraction: tuple[float, float] = (0.30, 0.44)
     """Where the wrist's speed peaks, as a fraction of the movement (place, give)."""
     speed_peak_sd: float = 0.02
     lateral_bow: float = 0.08
     """Outward bow of the wrist path at its middle, as a fraction of the path length."""
-    lift_m: tuple[float, float] = (0.06, 0.03)
+    lift_m: tuple[float, float] = (0.04, 0.0)
     """Extra lift of the wrist over the table, early in the path (place, give)."""
     curvature_cv: float = 0.2
     endpoint_sd_m: float = 0.012
@@ -65,7 +65,7 @@ class GeneratorSettings:
     head_gain_sd: float = 0.05
     head_delay_s: float = 0.03
     """The head starts this long after the eyes."""
-    head_duration_s: tuple[float, float] = (0.30, 0.006)
+    head_duration_s: tuple[float, float] = (0.25, 0.004)
     """Head movement time: intercept [s] + slope [s/deg] of the head's amplitude."""
     head_roll_per_yaw: float = 0.1
     torso_yaw_gain: float = 0.25
@@ -146,7 +146,8 @@ def generate_trial(action: Action, rng: np.random.Generator, settings: Generator
     wrist = _wrist_path(t, targets.object_m, goal, move_s, peak, g.lateral_bow * curvature, g.lift_m[k] * curvature)
 
     # torso: yaw with the target's eccentricity, forward lean, a little roll
-    bearing = float(np.arctan2(goal[1], goal[0]))
+    aim = goal if action.kind == "place" else targets.hand_m  # the spot, or the partner's hand
+    bearing = float(np.arctan2(aim[1], aim[0]))
     gain = float(np.exp(g.torso_gain_cv * rng.standard_normal()))
     yaw = gain * g.torso_yaw_gain * bearing * (1.0 + abs(bearing) / g.torso_yaw_eccentricity_rad)
     torso_progress = beta_progress((t - g.torso_delay_s) / (g.torso_duration_factor * move_s), 0.45)
@@ -168,9 +169,8 @@ def generate_trial(action: Action, rng: np.random.Generator, settings: Generator
     )
     start_pose = head_now.copy()
     for f in fixations[1:]:
-        at = int(min(len(t) - 1, round(f.start_s * g.sample_rate_hz)))
         az, el = _direction(where[f.target])
-        az -= torso_ypr[at, 0]  # gaze relative to the torso as it will be
+        az -= torso_ypr[-1, 0]  # relative to the torso where it ends: head + torso share the shift
         want = np.array(
             [
                 head_share_rad(az, g.head_threshold_rad, head_gain[0]),

@@ -37,9 +37,10 @@ def bump(s: np.ndarray) -> np.ndarray:
 
 
 def early_bump(s: np.ndarray) -> np.ndarray:
-    """A bump peaking at a third of the path, ``(27/4) s (1 − s)²`` (zero at both ends, max 1)."""
+    """A bump peaking at a third of the path, ``((27/4) s (1 − s)²)²`` (zero with zero slope at both
+    ends, max 1): the lift over the table comes early and leaves the start and end tangents alone."""
     s = np.clip(np.asarray(s, float), 0.0, 1.0)
-    return 6.75 * s * (1.0 - s) ** 2
+    return (6.75 * s * (1.0 - s) ** 2) ** 2
 
 
 def head_share_rad(gaze_amplitude_rad: float, threshold_rad: float, gain: float) -> float:
