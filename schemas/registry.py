@@ -15,6 +15,7 @@ from schemas.base import Message
 from schemas.bci import Attention, EegChunk, Intent, SsvepScores, StimulusSet
 from schemas.foxglove import CameraCalibration, CompressedImage, FrameTransforms, PoseInFrame, RawImage
 from schemas.health import ServiceHealth
+from schemas.motion import DemonstrationTrial, GazeFixation, HumanPose
 from schemas.planner import MotionGoal, MotionStatus, PlannerState
 from schemas.robot import (
     HANDS,
@@ -218,6 +219,30 @@ TOPICS: tuple[Topic, ...] = (
         LL,
         "Progress of the current motion goal.",
         LIMB_GROUPS,
+    ),
+    Topic(
+        "motion/demo/trial",
+        DemonstrationTrial,
+        None,
+        "motion demonstration files",
+        LL,
+        "One human demonstration trial (seed 000): action, side, source, duration.",
+    ),
+    Topic(
+        "motion/demo/pose",
+        HumanPose,
+        120.0,
+        "motion demonstration files",
+        LL,
+        "Human wrist, head and torso per frame of a demonstration, with the fixated target.",
+    ),
+    Topic(
+        "motion/demo/fixation",
+        GazeFixation,
+        None,
+        "motion demonstration files",
+        LL,
+        "One gaze fixation of a demonstration.",
     ),
     # diagnostics
     Topic("diag/{service}", ServiceHealth, 1.0, "*", L, "Heartbeat with rejected/dropped counters."),

@@ -24,6 +24,7 @@ from schemas.foxglove import (
     RawImage,
 )
 from schemas.health import ServiceHealth
+from schemas.motion import DemonstrationTrial, GazeFixation, HumanPose
 from schemas.planner import MotionGoal, MotionStatus, PlannerState
 from schemas.registry import TOPICS, topic_for_key
 from schemas.robot import (
@@ -129,6 +130,25 @@ SAMPLES: dict[type[Message], Message] = {
     ),
     MotionStatus: MotionStatus(header=H, goal_id="g1", limb="right_arm", state="running", progress=0.5),
     ServiceHealth: ServiceHealth(header=H, service="sim", state="running", pid=1234, rejected={"k": 1}),
+    DemonstrationTrial: DemonstrationTrial(
+        header=H,
+        trial_id="give_left-0-000",
+        action="give",
+        side="left",
+        source="generated",
+        sample_rate_hz=120.0,
+        duration_s=1.5,
+        goal=Vector3(x=0.4, y=0.2, z=-0.05),
+    ),
+    HumanPose: HumanPose(
+        header=H,
+        trial_id="give_left-0-000",
+        wrist=Vector3(x=0.3, y=-0.2, z=-0.3),
+        head=Quaternion(z=0.1, w=0.995),
+        torso=Quaternion(),
+        gaze_target="face",
+    ),
+    GazeFixation: GazeFixation(header=H, trial_id="give_left-0-000", target="hand", duration_s=0.35),
 }
 
 REGISTERED = sorted({t.model for t in TOPICS}, key=lambda m: m.schema_name)

@@ -60,8 +60,8 @@ class GaussianMixtureRegression:
         reg_covar: float = 1e-6,
         random_state: int = 0,
         n_init: int = 1,
-        max_iter: int = 200,
-        tol: float = 1e-6,
+        max_iter: int = 100,
+        tol: float = 1e-3,
     ) -> None:
         self.n_components = n_components
         self.reg_covar = reg_covar
