@@ -25,8 +25,11 @@ def test_write_then_read_back_every_trial(tmp_path: Path) -> None:
         schemas = {s.name for s in summary.schemas.values()}
         assert schemas == {"surrogate.DemonstrationTrial", "surrogate.HumanPose", "surrogate.GazeFixation"}
         counts = {summary.channels[c].topic: n for c, n in summary.statistics.channel_message_counts.items()}
+        validators: dict[int, jsonschema.Draft202012Validator] = {}
         for schema, _channel, message in reader.iter_messages():  # every message against its embedded schema
-            jsonschema.validate(json.loads(message.data), json.loads(schema.data))
+            if schema.id not in validators:
+                validators[schema.id] = jsonschema.Draft202012Validator(json.loads(schema.data))
+            validators[schema.id].validate(json.loads(message.data))
     assert counts["surrogate/motion/demo/trial"] == len(demos)
     assert counts["surrogate/motion/demo/pose"] == sum(len(d.wrist_m) for d in demos)
     assert counts["surrogate/motion/demo/fixation"] == sum(len(d.fixations) for d in demos)
