@@ -101,3 +101,9 @@ def make_continuous(q: np.ndarray) -> np.ndarray:
         if out[i] @ out[i - 1] < 0:
             out[i] *= -1.0
     return out
+
+
+def from_rotation_matrix(matrix: np.ndarray) -> np.ndarray:
+    """Unit quaternion (4,) ``[x, y, z, w]``, ``w ≥ 0``, of a rotation matrix (3, 3)."""
+    q = np.asarray(Rotation.from_matrix(np.asarray(matrix, float)).as_quat(), dtype=float)
+    return q if q[3] >= 0 else -q
