@@ -64,11 +64,11 @@ class HumanMotionModel:
         self.actions_: dict[str, ActionModel] = {}
         for key, demos in sorted(by_action.items()):
             times = [d.time_s for d in demos]
-            kw = {"n_components": self.n_components, "random_state": self.random_state}
+            k, seed = self.n_components, self.random_state
             self.actions_[key] = ActionModel(
-                wrist=TimeTrajectoryModel(**kw).fit(times, [d.wrist_m for d in demos]),
-                head=QuaternionTrajectoryModel(**kw).fit(times, [d.head_xyzw for d in demos]),
-                torso=QuaternionTrajectoryModel(**kw).fit(times, [d.torso_xyzw for d in demos]),
+                wrist=TimeTrajectoryModel(k, random_state=seed).fit(times, [d.wrist_m for d in demos]),
+                head=QuaternionTrajectoryModel(k, random_state=seed).fit(times, [d.head_xyzw for d in demos]),
+                torso=QuaternionTrajectoryModel(k, random_state=seed).fit(times, [d.torso_xyzw for d in demos]),
                 duration_s=float(np.median([d.duration_s for d in demos])),
             )
         self.gaze_chains_: dict[str, GazeChain] = {}

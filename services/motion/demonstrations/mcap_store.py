@@ -17,7 +17,7 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
-from schemas.base import Header, Quaternion, Vector3
+from schemas.base import Header, Message, Quaternion, Vector3
 from schemas.motion import DemonstrationTrial, GazeFixation, HumanPose
 from schemas.registry import DEFAULT_NAMESPACE, key_for
 from services.motion.actions import Action
@@ -28,7 +28,7 @@ from services.recorder.channels import MESSAGE_ENCODING, SCHEMA_ENCODING, json_s
 TRIAL_GAP_S = 1.0
 FRAME = "actor"
 TOPICS = {"trial": "motion/demo/trial", "pose": "motion/demo/pose", "fixation": "motion/demo/fixation"}
-MODELS = {"trial": DemonstrationTrial, "pose": HumanPose, "fixation": GazeFixation}
+MODELS: dict[str, type[Message]] = {"trial": DemonstrationTrial, "pose": HumanPose, "fixation": GazeFixation}
 
 
 class DemonstrationFileError(ValueError):
