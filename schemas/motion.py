@@ -29,6 +29,8 @@ class DemonstrationTrial(Stamped):
     duration_s: Annotated[float, Field(ge=0)]
     goal: Vector3 | None = None
     """The trial's wrist goal in the actor frame [m], if known."""
+    seat_bearing_rad: float | None = None
+    """Bearing of the partner's seat from the table centre, positive left [rad], if known."""
 
 
 class HumanPose(Stamped):

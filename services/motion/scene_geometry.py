@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.motion.actions import PARTNER_OF_SIDE, SIDES, SPOT_OF_SIDE, Action, Side
+from services.motion.actions import PARTNER_OF_SIDE, SPOT_OF_SIDE, Action, Side
 from services.motion.workspace_map import ICUB_CHEST_IN_BASE_M, WorkspaceMap
 from sim import layout as L
 from sim.people import HEAD_CENTRE, SHOULDER, arm_points
@@ -69,10 +69,45 @@ class ActionTargets:
     """The partner's receiving hand (3,)."""
 
 
-def robot_targets(action: Action) -> ActionTargets:
-    """Targets of ``action`` for the iCub at ``ACTOR_STANCE``, chest frame [m]."""
-    spot = world_to_chest(np.array(L.placing_spot(SPOT_OF_SIDE[action.side])))
-    seat = L.partner_seat(PARTNER_OF_SIDE[action.side])
+def seat_bearing_of_side(side: Side) -> float:
+    """Bearing of the side's partner seat from the table centre, positive to the actor's left [rad]."""
+    return float(L.PARTNER_BEARINGS_RAD[PARTNER_OF_SIDE[side]])
+
+
+def _spot_at(seat_bearing_rad: float) -> np.ndarray:
+    """The placing spot in front of a partner seated at ``seat_bearing_rad``: the layout's spots scaled
+    in bearing (P1 at 35° for S1 at 75°), at the layout's reach, on the table top (world) [m]."""
+    ratio = L.PLACING_BEARINGS_RAD["P1"] / L.PARTNER_BEARINGS_RAD["S1"]
+    bearing = L.ACTOR_STANCE.yaw + ratio * seat_bearing_rad
+    s = L.ACTOR_STANCE
+    return np.array(
+        [s.x + L.PLACING_REACH * np.cos(bearing), s.y + L.PLACING_REACH * np.sin(bearing), L.ROUND_TABLE_TOP_Z]
+    )
+
+
+def _seat_at(seat_bearing_rad: float) -> L.Stance:
+    bearing = L.ACTOR_STANCE.yaw + seat_bearing_rad
+    cx, cy = L.ROUND_TABLE_CENTRE
+    return L.Stance(
+        cx + L.PARTNER_DISTANCE * np.cos(bearing), cy + L.PARTNER_DISTANCE * np.sin(bearing), bearing + np.pi
+    )
+
+
+def robot_targets(action: Action, seat_bearing_rad: float | None = None) -> ActionTargets:
+    """Targets of ``action`` for the iCub at ``ACTOR_STANCE``, chest frame [m]. ``seat_bearing_rad``
+    (from the table centre, positive left; default: the side's seat S1/S2/S3) places the partner
+    anywhere on the arc of seats; the placing spot follows it."""
+    if seat_bearing_rad is None:
+        spot = world_to_chest(np.array(L.placing_spot(SPOT_OF_SIDE[action.side])))
+        seat = L.partner_seat(PARTNER_OF_SIDE[action.side])
+    else:
+        limit = L.PARTNER_BEARINGS_RAD["S1"]
+        if not -limit - 1e-9 <= seat_bearing_rad <= limit + 1e-9:
+            raise ValueError(
+                f"seat bearing {np.rad2deg(seat_bearing_rad):.1f}° is off the arc of seats "
+                f"[{-np.rad2deg(limit):.0f}°, {np.rad2deg(limit):.0f}°]"
+            )
+        spot, seat = world_to_chest(_spot_at(seat_bearing_rad)), _seat_at(seat_bearing_rad)
     face = world_to_chest(_seat_point(seat, HEAD_CENTRE))
     hand = world_to_chest(_seat_point(seat, arm_points(SHOULDER * np.array([1.0, -1.0, 1.0]))[2]))
     arm = WorkspaceMap()
@@ -86,18 +121,17 @@ def robot_targets(action: Action) -> ActionTargets:
     return ActionTargets(OBJECT_START_ROBOT_M.copy(), goal, final, face, hand)
 
 
-def human_targets(action: Action, workspace: WorkspaceMap | None = None) -> ActionTargets:
+def human_targets(
+    action: Action, workspace: WorkspaceMap | None = None, seat_bearing_rad: float | None = None
+) -> ActionTargets:
     """The same targets for the human actor: the robot's scene scaled about the shoulders [m]."""
     ws = workspace or WorkspaceMap()
-    r = robot_targets(action)
+    r = robot_targets(action, seat_bearing_rad)
     return ActionTargets(*(ws.robot_to_human(p) for p in (r.object_m, r.wrist_goal_m, r.final_m, r.face_m, r.hand_m)))
 
 
-def target_bearing_rad(action: Action) -> float:
-    """Bearing of the action's goal (placing spot or partner) from the chest, positive left [rad]."""
-    t = robot_targets(action)
+def target_bearing_rad(action: Action, seat_bearing_rad: float | None = None) -> float:
+    """Bearing of the action's goal (placing spot or partner's hand) from the chest, positive left [rad]."""
+    t = robot_targets(action, seat_bearing_rad)
     p = t.final_m if action.kind == "place" else t.hand_m
     return float(np.arctan2(p[1], p[0]))
-
-
-SIDE_ORDER: tuple[Side, ...] = SIDES

@@ -39,6 +39,9 @@ class Demonstration:
     source: str = "generated"
     goal_m: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
     """(3,) the wrist goal of the trial in the actor frame [m] (NaN: unknown)."""
+    seat_bearing_rad: float = float("nan")
+    """Bearing of the partner's seat from the table centre, positive left [rad] (the task parameter;
+    NaN: the side's seat)."""
 
     def __post_init__(self) -> None:
         if not self.sample_rate_hz > 0:

@@ -32,7 +32,7 @@ from services.motion.actions import ALL_ACTIONS, Action
 from services.motion.demonstrations.demonstration import Demonstration
 from services.motion.demonstrations.profiles import beta_progress, bump, early_bump, head_share_rad
 from services.motion.gaze_chain import STATES_OF_ACTION, Fixation, GazeChain
-from services.motion.scene_geometry import ActionTargets, human_targets
+from services.motion.scene_geometry import ActionTargets, human_targets, seat_bearing_of_side
 from services.motion.workspace_map import HUMAN_ARM_LENGTH_M, ICUB_ARM_LENGTH_M
 
 EYES_ABOVE_SHOULDERS_M = 0.17 * HUMAN_ARM_LENGTH_M / ICUB_ARM_LENGTH_M
@@ -131,11 +131,18 @@ def _gaze_targets(targets: ActionTargets) -> dict[str, np.ndarray]:
     return {"object": targets.object_m, "face": targets.face_m, "hand": targets.hand_m, "final": targets.final_m}
 
 
-def generate_trial(action: Action, rng: np.random.Generator, settings: GeneratorSettings, trial_id: str = ""):
-    """One demonstration of ``action`` drawn with ``rng``."""
+def generate_trial(
+    action: Action,
+    rng: np.random.Generator,
+    settings: GeneratorSettings,
+    trial_id: str = "",
+    seat_bearing_rad: float | None = None,
+) -> Demonstration:
+    """One demonstration of ``action`` drawn with ``rng``; ``seat_bearing_rad`` seats the partner
+    anywhere on the arc (default: the side's seat)."""
     g = settings
     k = 0 if action.kind == "place" else 1
-    targets = human_targets(action)
+    targets = human_targets(action, seat_bearing_rad=seat_bearing_rad)
     move_s = g.move_duration_s[k] * float(np.exp(g.duration_cv * rng.standard_normal()))
     total_s = move_s + g.hold_s[k]
     t = np.arange(int(np.floor(total_s * g.sample_rate_hz)) + 1) / g.sample_rate_hz
@@ -195,6 +202,7 @@ def generate_trial(action: Action, rng: np.random.Generator, settings: Generator
         trial_id=trial_id,
         source="generated",
         goal_m=goal,
+        seat_bearing_rad=seat_bearing_of_side(action.side) if seat_bearing_rad is None else seat_bearing_rad,
     )
 
 

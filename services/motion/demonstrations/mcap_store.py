@@ -76,6 +76,7 @@ def write_demonstrations(path: str | Path, demonstrations: Sequence[Demonstratio
                     sample_rate_hz=d.sample_rate_hz,
                     duration_s=d.duration_s,
                     goal=goal,
+                    seat_bearing_rad=float(d.seat_bearing_rad) if np.isfinite(d.seat_bearing_rad) else None,
                 ),
             )
             for f in d.fixations:
@@ -146,6 +147,7 @@ def read_demonstrations(path: str | Path, namespace: str = DEFAULT_NAMESPACE) ->
                 trial_id=trial_id,
                 source=trial.source,
                 goal_m=np.array(trial.goal.to_list()) if trial.goal is not None else np.full(3, np.nan),
+                seat_bearing_rad=trial.seat_bearing_rad if trial.seat_bearing_rad is not None else float("nan"),
             )
         )
     return out
