@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import logsumexp
 from sklearn.mixture import GaussianMixture
+from threadpoolctl import threadpool_limits
 
 
 class NotFittedError(RuntimeError):
@@ -77,7 +78,14 @@ class GaussianMixtureRegression:
             raise ValueError(f"x has {len(x)} samples but y has {len(y)}")
         if self.n_components < 1 or len(x) < self.n_components:
             raise ValueError(f"n_components must be in [1, n_samples={len(x)}], got {self.n_components}")
-        mixture = GaussianMixture(
+        # EM on 2-4 dimensions never gains from BLAS threads; on a shared machine they cost 60x (81 s -> 1.3 s)
+        with threadpool_limits(limits=1):
+            mixture = self._mixture().fit(np.hstack([x, y]))
+        self.set_params_arrays(mixture.weights_, mixture.means_, mixture.covariances_, x.shape[1])
+        return self
+
+    def _mixture(self) -> GaussianMixture:
+        return GaussianMixture(
             n_components=self.n_components,
             covariance_type="full",
             # k-means++ seeding: 4x faster than k-means' Lloyd iterations; one component needs no seeding
@@ -88,9 +96,7 @@ class GaussianMixtureRegression:
             n_init=self.n_init,
             max_iter=self.max_iter,
             tol=self.tol,
-        ).fit(np.hstack([x, y]))
-        self.set_params_arrays(mixture.weights_, mixture.means_, mixture.covariances_, x.shape[1])
-        return self
+        )
 
     def set_params_arrays(self, weights: np.ndarray, means: np.ndarray, covariances: np.ndarray, n_inputs: int) -> None:
         """Set the learned state directly (used by the model file); checks the shapes."""
