@@ -7,9 +7,10 @@ curved paths, and the head's share of a gaze shift.
   deceleration lasts longer than the acceleration, as measured in human reaching (a finite-support
   stand-in for the log-normal speed profiles of Plamondon, *Biol. Cybern.* 1995); ``a, b ≥ 3`` keep
   the jerk finite at both ends. Minimum jerk is symmetric (``τ* = 0.5``).
-- Head share: for a gaze shift of amplitude ``A`` the head turns ``max(0, |A| − A₀) · g`` (Freedman &
-  Sparks, *J. Neurophysiol.* 1997: the head's contribution grows linearly with gaze amplitude past a
-  threshold), the eyes making up the rest.
+- Head share: for a gaze shift of amplitude ``A`` the head turns ``max(0, |A| − A₀) · g``, the eyes
+  making up the rest: the head's contribution grows with gaze amplitude (Guitton & Volle,
+  *J. Neurophysiol.* 1987, in humans), roughly linearly past a threshold (the form Freedman &
+  Sparks, *J. Neurophysiol.* 1997, fitted in monkeys).
 """
 
 from __future__ import annotations
