@@ -50,3 +50,10 @@ def test_icub_arm_figures_match_the_simulated_model() -> None:
         body["r_hand"] - body["r_elbow_1"]
     )
     assert length == pytest.approx(ICUB_ARM_LENGTH_M, abs=2e-3)
+
+
+def test_gaze_targets_have_places() -> None:
+    targets = robot_targets(ALL_ACTIONS[3])
+    np.testing.assert_array_equal(targets.point_of("face"), targets.face_m)
+    with pytest.raises(ValueError, match="'elbow' is not one of"):
+        targets.point_of("elbow")

@@ -53,11 +53,10 @@ def baseline_demonstration(
     goal = targets.wrist_goal_m if wrist_goal_m is None else np.asarray(wrist_goal_m, float)
     t = np.arange(int(np.floor(duration_s * sample_rate_hz)) + 1) / sample_rate_hz
     wrist = minimum_jerk_path(targets.object_m, goal, t, duration_s)
-    where = {"object": targets.object_m, "face": targets.face_m, "hand": targets.hand_m, "final": targets.final_m}
-    neck = np.tile(_direction(where[fixations[0].target]), (len(t), 1))
+    neck = np.tile(_direction(targets.point_of(fixations[0].target)), (len(t), 1))
     for f in fixations[1:]:
         after = t >= f.start_s
-        start, goal_dir = neck[np.argmax(after)].copy(), _direction(where[f.target])
+        start, goal_dir = neck[np.argmax(after)].copy(), _direction(targets.point_of(f.target))
         shift, _ = minimum_jerk_gaze(start, goal_dir, t[after] - f.start_s)
         neck[after] = shift
     # neck (azimuth, elevation) → head yaw (left) and pitch (down)

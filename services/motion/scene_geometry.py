@@ -68,6 +68,13 @@ class ActionTargets:
     hand_m: np.ndarray
     """The partner's receiving hand (3,)."""
 
+    def point_of(self, gaze_target: str) -> np.ndarray:
+        """Where a gaze target of the chain (object, face, hand, final) is (3,) [m]."""
+        points = {"object": self.object_m, "face": self.face_m, "hand": self.hand_m, "final": self.final_m}
+        if gaze_target not in points:
+            raise ValueError(f"gaze target {gaze_target!r} is not one of {list(points)}")
+        return points[gaze_target]
+
 
 def seat_bearing_of_side(side: Side) -> float:
     """Bearing of the side's partner seat from the table centre, positive to the actor's left [rad]."""

@@ -32,7 +32,7 @@ from services.motion.actions import ALL_ACTIONS, Action
 from services.motion.demonstrations.demonstration import Demonstration
 from services.motion.demonstrations.profiles import beta_progress, bump, early_bump, head_share_rad
 from services.motion.gaze_chain import STATES_OF_ACTION, Fixation, GazeChain
-from services.motion.scene_geometry import ActionTargets, human_targets, seat_bearing_of_side
+from services.motion.scene_geometry import human_targets, seat_bearing_of_side
 from services.motion.workspace_map import HUMAN_ARM_LENGTH_M, ICUB_ARM_LENGTH_M
 
 EYES_ABOVE_SHOULDERS_M = 0.17 * HUMAN_ARM_LENGTH_M / ICUB_ARM_LENGTH_M
@@ -127,10 +127,6 @@ def _shift_sum(t: np.ndarray, shifts: list[tuple[float, float, float]]) -> np.nd
     return out
 
 
-def _gaze_targets(targets: ActionTargets) -> dict[str, np.ndarray]:
-    return {"object": targets.object_m, "face": targets.face_m, "hand": targets.hand_m, "final": targets.final_m}
-
-
 def generate_trial(
     action: Action,
     rng: np.random.Generator,
@@ -163,11 +159,10 @@ def generate_trial(
 
     # gaze fixations, and the head's share of each gaze shift (relative to the torso)
     fixations = generating_gaze_chains()[action.kind].sample(total_s, rng)
-    where = _gaze_targets(targets)
     head_gain = np.array(g.head_gain) * float(np.exp(g.head_gain_sd * rng.standard_normal()))
     shifts_yaw: list[tuple[float, float, float]] = []
     shifts_pitch: list[tuple[float, float, float]] = []
-    az0, el0 = _direction(where[fixations[0].target])
+    az0, el0 = _direction(targets.point_of(fixations[0].target))
     head_now = np.array(
         [
             head_share_rad(az0, g.head_threshold_rad, head_gain[0]),
@@ -176,7 +171,7 @@ def generate_trial(
     )
     start_pose = head_now.copy()
     for f in fixations[1:]:
-        az, el = _direction(where[f.target])
+        az, el = _direction(targets.point_of(f.target))
         az -= torso_ypr[-1, 0]  # relative to the torso where it ends: head + torso share the shift
         want = np.array(
             [
