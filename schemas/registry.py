@@ -16,6 +16,7 @@ from schemas.bci import Attention, EegChunk, Intent, SsvepScores, StimulusSet
 from schemas.foxglove import CameraCalibration, CompressedImage, FrameTransforms, PoseInFrame, RawImage
 from schemas.health import ServiceHealth
 from schemas.lockstep import LockstepAck
+from schemas.motion import DemonstrationTrial, GazeFixation, HumanPose
 from schemas.planner import MotionGoal, MotionStatus, PlannerState
 from schemas.robot import (
     HANDS,
@@ -301,6 +302,30 @@ TOPICS: tuple[Topic, ...] = (
         LL,
         "A lockstep participant has finished a tick (its name in the message); the sim waits for it.",
     ),
+    Topic(
+        "motion/demo/trial",
+        DemonstrationTrial,
+        None,
+        "motion demonstration files",
+        LL,
+        "One human demonstration trial (seed 000): action, side, source, duration.",
+    ),
+    Topic(
+        "motion/demo/pose",
+        HumanPose,
+        120.0,
+        "motion demonstration files",
+        LL,
+        "Human wrist, head and torso per frame of a demonstration, with the fixated target.",
+    ),
+    Topic(
+        "motion/demo/fixation",
+        GazeFixation,
+        None,
+        "motion demonstration files",
+        LL,
+        "One gaze fixation of a demonstration.",
+    ),
 )
 
 
@@ -391,6 +416,14 @@ def evaluation_only_keys(namespace: str = DEFAULT_NAMESPACE) -> list[str]:
                 assert t.choices is not None, f"evaluation-only {t.name} must list its instances"
                 keys += [t.key(namespace, value) for value in t.choices]
     return keys
+
+
+def topic_of_model(model: type[Message]) -> Topic:
+    """The one topic that carries ``model``; raises :class:`KeyError_` if none or several do."""
+    matches = [t for t in TOPICS if t.model is model]
+    if len(matches) != 1:
+        raise KeyError_(f"{model.__name__} is carried by {len(matches)} topics, not one: {[t.name for t in matches]}")
+    return matches[0]
 
 
 def model_for_schema_name(schema_name: str) -> type[Message]:
