@@ -25,10 +25,10 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from services.bus_api import Bus, BusError
-from services.clock import SimClock
 from services.config import add_bus_arguments, bus_config_from_args
 from services.logs import setup_logging
 from services.recorder.backlog import DEFAULT_MAX_QUEUE_MB, Backlog
+from services.recorder.lockstep import RecorderLockstep
 from services.recorder.metadata import load_metadata_file, parse_pairs, recording_metadata
 from services.recorder.recover import EXIT_LOST_DATA, recover_command
 from services.recorder.writer import COMPRESSION, McapRecording, WriterSettings, part_path
@@ -69,6 +69,9 @@ class RecorderConfig(BaseModel):
     )
     fsync_every: float = Field(
         0.0, ge=0, description="fsync the file at least every S seconds, bounding what a power cut loses (0: never)"
+    )
+    lockstep_period_s: float = Field(
+        0.1, gt=0, description="in a lockstep run, answer a tick this often once it is written: the queue stays short"
     )
     metadata: dict[str, str] = Field(default_factory=dict, description="KEY=VALUE entries for the metadata record")
     metadata_file: str = Field("", description="JSON or YAML mapping added to the metadata record (stack, seeds)")
@@ -147,8 +150,9 @@ def run(bus: Bus, cfg: RecorderConfig, stop: threading.Event, argv: list[str] | 
         backlog.put(key, payload, time.time_ns())
 
     cancel = bus.subscribe_raw("**", enqueue)
+    lockstep = RecorderLockstep(bus, cfg.lockstep_period_s)
     undeclare = bus.declare_alive(SERVICE)
-    clock = SimClock(bus)
+    clock = bus.sim_clock()
     heartbeat = Heartbeat(bus, SERVICE, clock.now_ns).start()
     reporter = _Reporter(heartbeat, recording, backlog)
     gc.collect()
@@ -160,8 +164,10 @@ def run(bus: Bus, cfg: RecorderConfig, stop: threading.Event, argv: list[str] | 
             sample = backlog.get(timeout_s=min(wait_s, 0.1))
             if sample is not None:
                 recording.write(sample.key, sample.payload, sample.receive_ns)
+                lockstep.written(sample.key, sample.payload)
             reporter.maybe_report()
     finally:
+        lockstep.close()
         cancel()
         while (sample := backlog.get_nowait()) is not None:  # what arrived before the cancel is still recorded
             recording.write(sample.key, sample.payload, sample.receive_ns)
@@ -170,7 +176,6 @@ def run(bus: Bus, cfg: RecorderConfig, stop: threading.Event, argv: list[str] | 
         reporter.report()
         heartbeat.beat()  # the final counts reach diag/recorder even if the last period was short
         heartbeat.stop()
-        clock.close()
         undeclare()
         invalid = sum(recording.counts.invalid.values())
         log.info(
