@@ -6,6 +6,7 @@ import mujoco
 from pydantic import BaseModel, ConfigDict, Field
 
 from sim import layout as L
+from sim.distractors import add_distractor_cans
 from sim.icub import DEFAULT_ROBOT, load_icub_spec
 from sim.robot import (
     BaseMode,
@@ -39,6 +40,9 @@ class SceneConfig(BaseModel):
     texture_seed: int = 0
     offscreen_width: int = 1280
     offscreen_height: int = 960
+    distractor_cans: bool = Field(
+        default=False, description="add two cans of the can's size with other artwork (sim.distractors)"
+    )
 
     def robot_stance(self) -> L.Stance:
         return L.Stance(self.robot_x, self.robot_y, self.robot_yaw)
@@ -67,6 +71,8 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
     add_hands(spec)
     add_servos(spec)
     add_world(spec, cfg.texture_seed)
+    if cfg.distractor_cans:
+        add_distractor_cans(spec, cfg.texture_seed)
     add_grasp_welds(spec)
     assign_collision_classes(spec, cfg.base_mode)
     return spec

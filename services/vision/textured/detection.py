@@ -1,0 +1,49 @@
+"""What the can detector reports: one small record per detection, and per frame the detections
+or the reason there are none."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+
+@dataclass(frozen=True)
+class CanDetection:
+    """A can found in one frame, in the camera's optical frame (OpenCV: z forward, x right, y down).
+
+    ``position_m`` (3,) [m]: the can's centre; ``rotation`` (3, 3): the can frame's axes (z along
+    the can's axis, x at the label's column 0) in the optical frame; ``covariance`` (6, 6): of
+    ``[x, y, z]`` [m²] and the rotation vector ``[rx, ry, rz]`` [rad²] of a small rotation in the
+    optical frame, in that order (position and rotation blocks are estimated separately, the cross
+    terms are zero); ``confidence`` in [0, 1]; ``box_xywh`` the can's outline in the image [px];
+    ``n_inliers`` the RANSAC inliers; ``depth_prior`` which depth prior refined the position
+    (``"table+cylinder"`` or ``"cylinder"``)."""
+
+    object_id: str
+    position_m: np.ndarray
+    rotation: np.ndarray
+    covariance: np.ndarray
+    confidence: float
+    box_xywh: tuple[int, int, int, int]
+    n_inliers: int
+    label_score: float
+    depth_prior: str
+
+    @property
+    def quaternion_xyzw(self) -> np.ndarray:
+        """The rotation as a quaternion ``[x, y, z, w]`` (scalar last, as on the wire)."""
+        return Rotation.from_matrix(self.rotation).as_quat()
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    """The detections of one frame; ``reason`` says why there are none (``None`` when there are)."""
+
+    detections: tuple[CanDetection, ...]
+    reason: str | None = None
+
+    @classmethod
+    def empty(cls, reason: str) -> FrameResult:
+        return cls((), reason)
