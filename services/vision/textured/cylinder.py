@@ -50,17 +50,19 @@ def fit_plane(points: np.ndarray, threshold_m: float = 0.004, iterations: int = 
     if len(points) < 20:
         return None
     rng = np.random.default_rng(seed)
-    best = np.zeros(len(points), bool)
-    for _ in range(iterations):
-        a, b, c = points[rng.choice(len(points), 3, replace=False)]
-        normal = np.cross(b - a, c - a)
-        norm = np.linalg.norm(normal)
-        if norm < 1e-9:
-            continue
-        normal /= norm
-        inliers = np.abs((points - a) @ normal) < threshold_m
-        if inliers.sum() > best.sum():
-            best = inliers
+    # score every hypothesis at once on at most 400 of the points
+    scored = points[rng.choice(len(points), min(len(points), 400), replace=False)]
+    samples = points[rng.integers(0, len(points), (iterations, 3))]
+    normals = np.cross(samples[:, 1] - samples[:, 0], samples[:, 2] - samples[:, 0])
+    norms = np.linalg.norm(normals, axis=1)
+    good = norms > 1e-9
+    if not good.any():
+        return None
+    normals = normals[good] / norms[good, None]
+    offsets = np.sum(normals * samples[good, 0], axis=1)
+    support = (np.abs(scored @ normals.T - offsets) < threshold_m).sum(axis=0)
+    winner = int(np.argmax(support))
+    best = np.abs(points @ normals[winner] - offsets[winner]) < threshold_m
     if best.sum() < 20:
         return None
     inlier_points = points[best]
@@ -91,6 +93,8 @@ def fit_cylinder_axis(
 
     if len(points) < 15:
         return None
+    if len(points) > 400:  # an evenly thinned subset fits as well, faster
+        points = points[np.linspace(0, len(points) - 1, 400).astype(int)]
     robust = least_squares(residual, np.zeros(2), args=(points,), loss="soft_l1", f_scale=0.002)
     inliers = np.abs(residual(robust.x, points)) < inlier_m
     if inliers.sum() < 15:

@@ -39,11 +39,13 @@ class CanDetection:
 
 @dataclass(frozen=True)
 class FrameResult:
-    """The detections of one frame; ``reason`` says why there are none (``None`` when there are)."""
+    """The detections of one frame; ``reason`` says why there are none (``None`` when there are);
+    ``refused`` is true when the frame itself could not be used (size, encoding, depth)."""
 
     detections: tuple[CanDetection, ...]
     reason: str | None = None
+    refused: bool = False
 
     @classmethod
-    def empty(cls, reason: str) -> FrameResult:
-        return cls((), reason)
+    def empty(cls, reason: str, refused: bool = False) -> FrameResult:
+        return cls((), reason, refused)

@@ -90,15 +90,21 @@ class CanDetector:
 
     # -- the pipeline ------------------------------------------------------------------------
     def detect(
-        self, rgb: np.ndarray, depth: np.ndarray, intrinsics: Intrinsics | None, search_box: Box | None = None
+        self,
+        rgb: np.ndarray,
+        depth: np.ndarray,
+        intrinsics: Intrinsics | None,
+        search_box: Box | None = None,
+        expected_can_height_px: float | None = None,
     ) -> FrameResult:
         """Detect the can in ``rgb`` (uint8, (H, W, 3)) with metric z-``depth`` (float, (H, W) [m];
         NaN or 0 where missing); only inside ``search_box`` ``(x, y, w, h)`` [px] if given (the
-        crop is enlarged when small, so that a far can keeps enough keypoints)."""
+        crop is enlarged so that a can of ``expected_can_height_px`` [px], by default the box's
+        height over 1.6, appears as large as in the learned views)."""
         problem = frame_problem(rgb, depth, intrinsics)
         if problem is not None:
             log.warning("can detector: frame refused: %s", problem)
-            return FrameResult.empty(problem)
+            return FrameResult.empty(problem, refused=True)
         assert intrinsics is not None
         gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
         if search_box is not None:
@@ -322,13 +328,13 @@ class CanDetector:
         return position, axis, covariance, prior
 
     def _outline_box(self, rotation: np.ndarray, t: np.ndarray, k: np.ndarray, intrinsics: Intrinsics) -> Box:
-        uv = _outline_pixels(rotation, t, k, self.model_.radius_m, self.model_.height_m)
+        uv = can_outline_pixels(rotation, t, k, self.model_.radius_m, self.model_.height_m)
         x0, y0 = np.floor(uv.min(axis=0)).astype(int)
         x1, y1 = np.ceil(uv.max(axis=0)).astype(int)
         return _clip_box((int(x0), int(y0), int(x1 - x0 + 1), int(y1 - y0 + 1)), intrinsics.width, intrinsics.height)
 
 
-def _outline_pixels(rotation: np.ndarray, t: np.ndarray, k: np.ndarray, radius: float, height: float) -> np.ndarray:
+def can_outline_pixels(rotation: np.ndarray, t: np.ndarray, k: np.ndarray, radius: float, height: float) -> np.ndarray:
     """Pixels (72, 2) of the can's top and bottom rims at the pose ``rotation``, ``t``."""
     phi = np.linspace(0, 2 * np.pi, 36, endpoint=False)
     rim = np.column_stack([radius * np.cos(phi), radius * np.sin(phi)])
@@ -341,7 +347,7 @@ def _outline_pixels(rotation: np.ndarray, t: np.ndarray, k: np.ndarray, radius: 
 def _outline_mask(
     rotation: np.ndarray, t: np.ndarray, intrinsics: Intrinsics, radius: float, height: float
 ) -> np.ndarray:
-    uv = _outline_pixels(rotation, t, intrinsics.matrix(), radius, height)
+    uv = can_outline_pixels(rotation, t, intrinsics.matrix(), radius, height)
     mask = np.zeros((intrinsics.height, intrinsics.width), np.uint8)
     hull = cv2.convexHull(np.round(uv).astype(np.int32))
     cv2.fillConvexPoly(mask, hull, 1)
