@@ -70,17 +70,21 @@ def evaluate(
     seed: int = 0,
     rig: EvaluationRig | None = None,
     progress: bool = False,
+    distance_m: tuple[float, float] = (0.5, 1.2),
 ) -> tuple[dict[str, object], list[ViewRecord]]:
-    """Run ``detector`` on the three view sets (seeded by ``seed``); ``(figures, records)``."""
+    """Run ``detector`` on the three view sets (seeded by ``seed``; the can views at a true
+    camera-to-can distance within ``distance_m`` [m]); ``(figures, records)``."""
     own_rig = rig is None
     rig = rig or EvaluationRig(distractors=True)
     records: list[ViewRecord] = []
     try:
-        candidates = iter(seeded_can_views(20 * n_can_views + 20, seed))
+        candidates = iter(
+            seeded_can_views(20 * n_can_views + 20, seed, distance_m=(distance_m[0] - 0.05, distance_m[1]))
+        )
         while sum(r.kind == "can" for r in records) < n_can_views:
             view = next(candidates)
             stage_can_view(rig, view)
-            if not _wholly_in_view(rig):
+            if not distance_m[0] <= rig.truth(CAN_BODY).distance_m <= distance_m[1] or not _wholly_in_view(rig):
                 continue
             records.append(_run(detector, rig, "can"))
             if progress:

@@ -91,21 +91,24 @@ class RatioMatcher:
         if len(query) == 0 or len(self.model_descriptors) < 2:
             return np.zeros(0, int), np.zeros(0, int)
         k = min(self.k if self.model_points is not None else 2, len(self.model_descriptors))
-        kept = []
-        for neighbours in self._matcher.knnMatch(np.ascontiguousarray(query.descriptors, np.float32), k=k):
-            if len(neighbours) < 2:
-                continue
-            best = neighbours[0]
-            second = None
-            for other in neighbours[1:]:
-                if self.model_points is None or (
-                    np.linalg.norm(self.model_points[other.trainIdx] - self.model_points[best.trainIdx])
-                    > self.distinct_m
-                ):
-                    second = other
-                    break
-            if second is None or best.distance < self.ratio * second.distance:
-                kept.append((best.queryIdx, best.trainIdx))
+        rows = [
+            n for n in self._matcher.knnMatch(np.ascontiguousarray(query.descriptors, np.float32), k=k) if len(n) == k
+        ]
+        if not rows:
+            return np.zeros(0, int), np.zeros(0, int)
+        index = np.array([[m.trainIdx for m in n] for n in rows])  # (m, k), nearest first
+        distance = np.array([[m.distance for m in n] for n in rows])
+        query_index = np.array([n[0].queryIdx for n in rows])
+        if self.model_points is None:
+            other = np.ones(index.shape, bool)
+        else:  # neighbours that belong to another place than the nearest one
+            gap = np.linalg.norm(self.model_points[index] - self.model_points[index[:, :1]], axis=2)
+            other = gap > self.distinct_m
+        other[:, 0] = False
+        has_other = other.any(axis=1)
+        second = np.where(has_other, distance[np.arange(len(rows)), np.argmax(other, axis=1)], np.inf)
+        keep = distance[:, 0] < self.ratio * second
+        kept = list(zip(query_index[keep], index[keep, 0], strict=True))
         if not kept:
             return np.zeros(0, int), np.zeros(0, int)
         q, m = np.array(kept, int).T
