@@ -1,7 +1,7 @@
 """The can detector: SIFT matches to the learned model, RANSAC-PnP, a check against the label,
 and the position refined with the depth priors (table plane, cylinder of the can's radius).
 
-    detector = CanDetector().fit(load_can_model("models/can.npz"))
+    detector = CanDetector().fit(load_can_model("out/can_model.npz"))
     result = detector.detect(rgb, depth, intrinsics)      # FrameResult
     for can in result.detections: can.position_m, can.covariance, can.box_xywh
 
@@ -17,19 +17,19 @@ import cv2
 import numpy as np
 
 from services.sim.camera import Intrinsics
-from services.vision.textured.cylinder import closest_point_on_line_to_ray, fit_cylinder_axis, fit_plane, lift
+from services.vision.textured.depth_prior import align_axis, refine_with_depth
 from services.vision.textured.detection import CanDetection, FrameResult
 from services.vision.textured.features import RatioMatcher, extract, make_sift
 from services.vision.textured.frame_check import frame_problem
 from services.vision.textured.label_search import search_yaw
 from services.vision.textured.model import CanFeatureModel
+from services.vision.textured.outline import Box, clip_box, grow_box, in_box, outline_box
 from services.vision.textured.proposals import propose_windows
 from services.vision.textured.tabletop import find_tabletop_cans
 from services.vision.textured.verify import verify_label
 
 log = logging.getLogger("surrogate.vision.can")
 
-Box = tuple[int, int, int, int]
 TABLETOP_TILT_SIGMA_RAD = np.deg2rad(1.0)
 TABLETOP_YAW_SIGMA_RAD = np.deg2rad(2.0)
 """Nominal rotation uncertainty of a tabletop detection (plane normal; 1° label search step)."""
@@ -109,7 +109,7 @@ class CanDetector:
         gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
         if search_box is not None:
             _x, _y, _w, h = search_box
-            windows = [(_clip_box(search_box, intrinsics.width, intrinsics.height), float(h) / 1.6)]
+            windows = [(clip_box(search_box, intrinsics.width, intrinsics.height), float(h) / 1.6)]
         else:
             windows = self._propose(gray, intrinsics)
         reasons: list[str] = []
@@ -119,7 +119,9 @@ class CanDetector:
                 return FrameResult((detection,))
             reasons.append(f"window {box}: {why}")
         # few features: cans standing on a plane in the depth, turned to match the label
-        region = None if search_box is None else _clip_box(_grow(search_box, 0.5), intrinsics.width, intrinsics.height)
+        region = (
+            None if search_box is None else clip_box(grow_box(search_box, 0.5), intrinsics.width, intrinsics.height)
+        )
         detection, why = self._detect_on_tabletop(gray, depth, intrinsics, region)
         if detection is not None:
             return FrameResult((detection,))
@@ -143,7 +145,7 @@ class CanDetector:
             scores.append(check.score)
             if check.score < self.min_tabletop_label_score:
                 continue
-            box = self._outline_box(rotation, candidate.centre, intrinsics.matrix(), intrinsics)
+            box = self._outline_box(rotation, candidate.centre, intrinsics)
             axial_var = candidate.plane.rms_m**2 / candidate.plane.n_inliers + 0.001**2
             covariance = np.zeros((6, 6))
             covariance[:3, :3] = (
@@ -205,7 +207,7 @@ class CanDetector:
                 break
             rvec, tvec, inliers = hypothesis
             rotation = cv2.Rodrigues(rvec)[0]
-            hyp_box = self._outline_box(rotation, tvec.ravel(), k, intrinsics)
+            hyp_box = self._outline_box(rotation, tvec.ravel(), intrinsics)
             detection, reason = self._assess(
                 gray, depth, intrinsics, rotation, rvec, tvec, points, pixels, inliers, hyp_box
             )
@@ -213,7 +215,7 @@ class CanDetector:
                 best = detection
             if reason is not None:
                 reasons.append(reason)
-            keep = ~_in_box(pixels, hyp_box, grow=0.15)
+            keep = ~in_box(pixels, hyp_box, grow=0.15)
             keep[inliers] = False
             pixels, points = pixels[keep], points[keep]
         return best, "; ".join(reasons)
@@ -256,11 +258,13 @@ class CanDetector:
         check = verify_label(gray, self.label_gray_, rotation, t, intrinsics.matrix(), m.radius_m, m.height_m)
         if check.score < self.min_label_score:
             return None, f"label check failed (worst cell correlation {check.score:.2f} < {self.min_label_score})"
-        refined = self._refine_with_depth(depth, intrinsics, rotation, t, box)
+        refined = refine_with_depth(
+            depth, intrinsics, rotation, t, box, m.radius_m, m.height_m, self.max_depth_shift_m, self.seed
+        )
         if isinstance(refined, str):
             return None, refined
         position, axis, position_cov, prior = refined
-        rotation = _align_axis(rotation, axis)
+        rotation = align_axis(rotation, axis)
         covariance = np.zeros((6, 6))
         covariance[:3, :3] = position_cov
         covariance[3:, 3:] = _pnp_rotation_covariance(inlier_points, pixels[inliers], rvec, tvec, intrinsics.matrix())
@@ -272,121 +276,8 @@ class CanDetector:
             None,
         )
 
-    def _refine_with_depth(self, depth, intrinsics, rotation, t, box):
-        """``(position (3,), axis (3,), covariance (3, 3), prior)`` from the depth, or why not."""
-        m = self.model_
-        k = intrinsics
-        outline = _outline_mask(rotation, t, k, m.radius_m, m.height_m)
-        side = cv2.erode(outline, np.ones((5, 5), np.uint8))
-        valid = np.isfinite(depth) & (depth > 0)
-        ys, xs = np.nonzero(side.astype(bool) & valid & (np.abs(depth - t[2]) < 0.15))
-        if len(xs) < 15:
-            return f"{len(xs)} valid depth points on the can, expected at least 15"
-        can_points = lift(depth, np.column_stack([xs, ys]), k.fx, k.fy, k.cx, k.cy)
-        pnp_axis = rotation[:, 2]
-        bottom = t - pnp_axis * m.height_m / 2
-        # the table around the can's foot
-        x, y, w, h = box
-        ring = np.zeros_like(outline)
-        ring[max(y + h // 2, 0) : min(y + h + h // 2, k.height), max(x - w, 0) : min(x + 2 * w, k.width)] = 1
-        ring[cv2.dilate(outline, np.ones((7, 7), np.uint8)).astype(bool)] = 0
-        ys, xs = np.nonzero(ring.astype(bool) & valid)
-        plane = None
-        if len(xs) >= 20:
-            table_points = lift(depth, np.column_stack([xs, ys]), k.fx, k.fy, k.cx, k.cy)
-            table_points = table_points[np.linalg.norm(table_points - bottom, axis=1) < 0.25]
-            plane = fit_plane(table_points, seed=self.seed)
-        axis, prior = pnp_axis, "cylinder"
-        if plane is not None:
-            normal = plane.normal if plane.normal @ pnp_axis > 0 else -plane.normal
-            height_above = float(normal @ t - (plane.offset_m if plane.normal @ pnp_axis > 0 else -plane.offset_m))
-            if normal @ pnp_axis > np.cos(np.deg2rad(20)) and abs(height_above - m.height_m / 2) < 0.04:
-                axis, prior = normal, "table+cylinder"
-            else:
-                plane = None
-        # start the cylinder on the far side of the measured surface, one radius deep
-        surface = np.median(can_points, axis=0)
-        ray = surface / np.linalg.norm(surface)
-        start = surface + m.radius_m * (ray - (ray @ axis) * axis) / max(
-            np.linalg.norm(ray - (ray @ axis) * axis), 1e-9
-        )
-        fit = fit_cylinder_axis(can_points, axis, m.radius_m, start)
-        if fit is None:
-            return "the cylinder did not fit the depth points on the can"
-        if plane is not None:
-            offset = plane.offset_m if plane.normal @ pnp_axis > 0 else -plane.offset_m
-            # the axis meets the table at its foot; the centre is half a can above it
-            s = (offset - axis @ fit.axis_point) / float(axis @ axis)
-            position = fit.axis_point + (s + m.height_m / 2) * axis
-            axial_var = plane.rms_m**2 / plane.n_inliers + 0.001**2
-        else:
-            position = closest_point_on_line_to_ray(fit.axis_point, axis, t)
-            axial_var = 0.005**2
-        if np.linalg.norm(position - t) > self.max_depth_shift_m:
-            return f"depth moved the PnP position by {np.linalg.norm(position - t):.3f} m, more than {self.max_depth_shift_m} m"
-        covariance = fit.lateral_covariance + axial_var * np.outer(axis, axis) + (0.0005**2) * np.eye(3)
-        return position, axis, covariance, prior
-
-    def _outline_box(self, rotation: np.ndarray, t: np.ndarray, k: np.ndarray, intrinsics: Intrinsics) -> Box:
-        uv = can_outline_pixels(rotation, t, k, self.model_.radius_m, self.model_.height_m)
-        x0, y0 = np.floor(uv.min(axis=0)).astype(int)
-        x1, y1 = np.ceil(uv.max(axis=0)).astype(int)
-        return _clip_box((int(x0), int(y0), int(x1 - x0 + 1), int(y1 - y0 + 1)), intrinsics.width, intrinsics.height)
-
-
-def can_outline_pixels(rotation: np.ndarray, t: np.ndarray, k: np.ndarray, radius: float, height: float) -> np.ndarray:
-    """Pixels (72, 2) of the can's top and bottom rims at the pose ``rotation``, ``t``."""
-    phi = np.linspace(0, 2 * np.pi, 36, endpoint=False)
-    rim = np.column_stack([radius * np.cos(phi), radius * np.sin(phi)])
-    corners = np.vstack([np.column_stack([rim, np.full(36, z)]) for z in (-height / 2, height / 2)])
-    cam = corners @ rotation.T + t
-    cam[:, 2] = np.maximum(cam[:, 2], 1e-3)
-    return (cam[:, :2] / cam[:, 2:3]) * [k[0, 0], k[1, 1]] + [k[0, 2], k[1, 2]]
-
-
-def _outline_mask(
-    rotation: np.ndarray, t: np.ndarray, intrinsics: Intrinsics, radius: float, height: float
-) -> np.ndarray:
-    uv = can_outline_pixels(rotation, t, intrinsics.matrix(), radius, height)
-    mask = np.zeros((intrinsics.height, intrinsics.width), np.uint8)
-    hull = cv2.convexHull(np.round(uv).astype(np.int32))
-    cv2.fillConvexPoly(mask, hull, 1)
-    return mask
-
-
-def _clip_box(box: Box, width: int, height: int) -> Box:
-    x, y, w, h = box
-    x0, y0 = max(int(x), 0), max(int(y), 0)
-    x1, y1 = min(int(x + w), width), min(int(y + h), height)
-    return x0, y0, max(x1 - x0, 1), max(y1 - y0, 1)
-
-
-def _grow(box: Box, fraction: float) -> Box:
-    x, y, w, h = box
-    return int(x - fraction * w), int(y - fraction * h), int(w * (1 + 2 * fraction)), int(h * (1 + 2 * fraction))
-
-
-def _in_box(pixels: np.ndarray, box: Box, grow: float) -> np.ndarray:
-    x, y, w, h = box
-    gx, gy = grow * w, grow * h
-    return (
-        (pixels[:, 0] >= x - gx)
-        & (pixels[:, 0] <= x + w + gx)
-        & (pixels[:, 1] >= y - gy)
-        & (pixels[:, 1] <= y + h + gy)
-    )
-
-
-def _align_axis(rotation: np.ndarray, axis: np.ndarray) -> np.ndarray:
-    """``rotation`` turned by the smallest rotation that takes its z column onto ``axis`` (3,)."""
-    z = rotation[:, 2]
-    v = np.cross(z, axis)
-    s, c = np.linalg.norm(v), float(z @ axis)
-    if s < 1e-12:
-        return rotation
-    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    turn = np.eye(3) + vx + vx @ vx * ((1 - c) / s**2)
-    return turn @ rotation
+    def _outline_box(self, rotation: np.ndarray, t: np.ndarray, intrinsics: Intrinsics) -> Box:
+        return outline_box(rotation, t, intrinsics, self.model_.radius_m, self.model_.height_m)
 
 
 def _pnp_rotation_covariance(points, pixels, rvec, tvec, k) -> np.ndarray:

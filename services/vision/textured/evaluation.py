@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from services.vision.textured.detector import CanDetector, can_outline_pixels
+from services.vision.textured.detector import CanDetector
 from services.vision.textured.eval_scene import (
     EvaluationRig,
     seeded_can_views,
@@ -27,6 +27,7 @@ from services.vision.textured.eval_scene import (
     set_head,
     stage_can_view,
 )
+from services.vision.textured.outline import can_outline_pixels
 from sim import layout as L
 from sim.distractors import DISTRACTOR_BODIES
 from sim.world import CAN_BODY

@@ -6,7 +6,7 @@ can frame (origin at the centre, z along the axis, label column 0 at +x) and sna
 cylinder of the can's radius. The label image travels with the model: the detector checks a
 pose hypothesis against it (:mod:`.verify`). Saved as a versioned ``.npz``::
 
-    python -m services.vision.textured.model --out models/can.npz [--views 72 --seed 0]
+    python -m services.vision.textured.model --out out/can_model.npz [--views 240 --seed 0]
 """
 
 from __future__ import annotations
@@ -159,7 +159,7 @@ def surface_points(view: RenderedView, pixels: np.ndarray, radius_m: float, heig
 
 
 def build_can_model(
-    n_views: int = 72,
+    n_views: int = 240,
     seed: int = 0,
     label_seed: int = 0,
     contrast_threshold: float = DEFAULT_CONTRAST_THRESHOLD,
@@ -207,7 +207,7 @@ def build_can_model(
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description="Learn the can's feature model from rendered views.")
     parser.add_argument("--out", required=True, type=Path, help="the .npz file to write")
-    parser.add_argument("--views", type=int, default=72, help="number of rendered views")
+    parser.add_argument("--views", type=int, default=240, help="number of rendered views")
     parser.add_argument("--seed", type=int, default=0, help="seed of the viewpoints")
     parser.add_argument("--label-seed", type=int, default=0, help="texture seed of the scene's can")
     args = parser.parse_args(argv)
