@@ -16,6 +16,10 @@ import numpy as np
 from services.sim.camera import Intrinsics
 from services.vision.textured.cylinder import closest_point_on_line_to_ray, fit_cylinder_axis, fit_plane, lift
 from services.vision.textured.outline import Box, outline_mask
+from services.vision.textured.pose_covariance import plane_axial_variance, position_covariance
+
+NO_TABLE_AXIAL_SIGMA_M = 0.005
+"""Nominal uncertainty [m] along the axis of a can not on a table (from PnP's view ray)."""
 
 
 def refine_with_depth(
@@ -72,14 +76,13 @@ def refine_with_depth(
         # the axis meets the table at its foot; the centre is half a can above it
         s = (offset - axis @ fit.axis_point) / float(axis @ axis)
         position = fit.axis_point + (s + height_m / 2) * axis
-        axial_var = plane.rms_m**2 / plane.n_inliers + 0.001**2
+        axial_var = plane_axial_variance(plane)
     else:
         position = closest_point_on_line_to_ray(fit.axis_point, axis, t)
-        axial_var = 0.005**2
+        axial_var = NO_TABLE_AXIAL_SIGMA_M**2
     if np.linalg.norm(position - t) > max_shift_m:
         return f"depth moved the PnP position by {np.linalg.norm(position - t):.3f} m, more than {max_shift_m} m"
-    covariance = fit.lateral_covariance + axial_var * np.outer(axis, axis) + (0.0005**2) * np.eye(3)
-    return position, axis, covariance, prior
+    return position, axis, position_covariance(fit, axial_var), prior
 
 
 def align_axis(rotation: np.ndarray, axis: np.ndarray) -> np.ndarray:

@@ -15,9 +15,9 @@ class CanDetection:
 
     ``position_m`` (3,) [m]: the can's centre; ``rotation`` (3, 3): the can frame's axes (z along
     the can's axis, x at the label's column 0) in the optical frame; ``covariance`` (6, 6): of
-    ``[x, y, z]`` [m²] and the rotation vector ``[rx, ry, rz]`` [rad²] of a small rotation in the
-    optical frame, in that order (position and rotation blocks are estimated separately, the cross
-    terms are zero); ``confidence`` in [0, 1]; ``box_xywh`` the can's outline in the image [px];
+    ``[x, y, z]`` [m²] and of the rotation vector ``[rx, ry, rz]`` [rad²] (PnP's Rodrigues vector
+    of ``rotation``; nominal for a detection made by the tabletop search), in that order; the
+    position and rotation blocks are estimated separately and the cross terms are zero; ``confidence`` in [0, 1]; ``box_xywh`` the can's outline in the image [px];
     ``n_inliers`` the RANSAC inliers; ``depth_prior`` which depth prior refined the position
     (``"table+cylinder"`` or ``"cylinder"``)."""
 

@@ -24,27 +24,38 @@ from services.vision.textured.frame_check import frame_problem
 from services.vision.textured.label_search import search_yaw
 from services.vision.textured.model import CanFeatureModel
 from services.vision.textured.outline import Box, clip_box, grow_box, in_box, outline_box
+from services.vision.textured.pose_covariance import (
+    plane_axial_variance,
+    pnp_rotation_covariance,
+    position_covariance,
+    tabletop_rotation_covariance,
+)
 from services.vision.textured.proposals import propose_windows
 from services.vision.textured.tabletop import find_tabletop_cans
 from services.vision.textured.verify import verify_label
 
 log = logging.getLogger("surrogate.vision.can")
 
-TABLETOP_TILT_SIGMA_RAD = np.deg2rad(1.0)
-TABLETOP_YAW_SIGMA_RAD = np.deg2rad(2.0)
-"""Nominal rotation uncertainty of a tabletop detection (plane normal; 1° label search step)."""
-
 
 class CanDetector:
     """Finds the can of a :class:`~services.vision.textured.model.CanFeatureModel` in RGB-D frames.
 
-    Parameters: ``ratio`` of Lowe's test in the whole-frame pass, ``window_ratio`` in a search
-    window (fewer false matches there, so a looser test keeps more correct ones); ``reprojection_px`` the RANSAC inlier threshold [px];
-    ``min_inliers`` for a pose hypothesis; ``min_label_score`` the smallest per-cell correlation
-    with the label (:mod:`.verify`) a hypothesis must reach; ``max_hypotheses`` how many RANSAC
-    rounds a frame gets (each round removes the matches of the last hypothesis, so a rejected
-    look-alike does not hide the can); ``max_depth_shift_m`` how far the depth priors may move
-    PnP's position before the hypothesis is refused; ``seed`` of RANSAC (results are deterministic).
+    Parameters (stored as given; :meth:`fit` takes the model):
+
+    - ``ratio``, ``window_ratio``: Lowe's ratio test in the whole-frame pass and in a search
+      window (a looser window test, 0.9, was tried: the extra false matches cost recall);
+    - ``reprojection_px``: the RANSAC inlier threshold [px]; ``min_inliers`` for a hypothesis;
+    - ``min_label_score``: the worst cell correlation with the label (:mod:`.verify`) a PnP
+      hypothesis must reach; ``min_tabletop_label_score`` the same for a tabletop candidate,
+      stricter because its yaw search tries 81 poses;
+    - ``max_hypotheses``: RANSAC rounds per window (each removes the last hypothesis' matches, so
+      a rejected look-alike does not hide the can);
+    - ``max_depth_shift_m``: how far [m] the depth priors may move PnP's position before the
+      hypothesis is refused;
+    - ``max_windows``: how many windows the whole-frame pass proposes (:mod:`.proposals`);
+      ``window_can_height_px`` the height [px] the can is enlarged to in a window (at most 3x);
+    - ``max_tabletop_candidates``: how many depth candidates (:mod:`.tabletop`) are searched;
+    - ``seed``: of RANSAC and the plane fits (results are deterministic).
     """
 
     def __init__(
@@ -146,12 +157,9 @@ class CanDetector:
             if check.score < self.min_tabletop_label_score:
                 continue
             box = self._outline_box(rotation, candidate.centre, intrinsics)
-            axial_var = candidate.plane.rms_m**2 / candidate.plane.n_inliers + 0.001**2
             covariance = np.zeros((6, 6))
-            covariance[:3, :3] = (
-                candidate.fit.lateral_covariance + axial_var * np.outer(axis, axis) + 0.0005**2 * np.eye(3)
-            )
-            covariance[3:, 3:] = np.diag([TABLETOP_TILT_SIGMA_RAD**2] * 2 + [TABLETOP_YAW_SIGMA_RAD**2])
+            covariance[:3, :3] = position_covariance(candidate.fit, plane_axial_variance(candidate.plane))
+            covariance[3:, 3:] = tabletop_rotation_covariance(rotation)
             confidence = float(np.clip(check.score, 0, 1) * 0.9)
             return CanDetection(
                 m.object_id,
@@ -267,7 +275,7 @@ class CanDetector:
         rotation = align_axis(rotation, axis)
         covariance = np.zeros((6, 6))
         covariance[:3, :3] = position_cov
-        covariance[3:, 3:] = _pnp_rotation_covariance(inlier_points, pixels[inliers], rvec, tvec, intrinsics.matrix())
+        covariance[3:, 3:] = pnp_rotation_covariance(inlier_points, pixels[inliers], rvec, tvec, intrinsics.matrix())
         confidence = float(np.clip(check.score, 0, 1) * (1 - np.exp(-len(inliers) / 15.0)))
         return (
             CanDetection(
@@ -278,14 +286,3 @@ class CanDetector:
 
     def _outline_box(self, rotation: np.ndarray, t: np.ndarray, intrinsics: Intrinsics) -> Box:
         return outline_box(rotation, t, intrinsics, self.model_.radius_m, self.model_.height_m)
-
-
-def _pnp_rotation_covariance(points, pixels, rvec, tvec, k) -> np.ndarray:
-    """Covariance (3, 3) [rad²] of the PnP rotation vector, ``σ² (JᵀJ)⁻¹`` over the inliers."""
-    projected, jacobian = cv2.projectPoints(points, rvec, tvec, k, None)
-    residual = (projected.reshape(-1, 2) - pixels).ravel()
-    j = jacobian[:, :6]
-    dof = max(len(residual) - 6, 1)
-    sigma2 = float(residual @ residual) / dof
-    cov = sigma2 * np.linalg.pinv(j.T @ j)
-    return cov[:3, :3]

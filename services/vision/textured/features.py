@@ -63,8 +63,9 @@ class RatioMatcher:
     best matches, so when ``model_points`` (n, 3) [m] are given, neighbours within
     ``distinct_m`` [m] of the nearest one's point are skipped (among the ``k`` nearest).
     Neighbours are found by FLANN's randomised k-d trees (4 trees, 64 checks): ten times faster
-    than brute force on a few thousand model descriptors, the same nearest neighbour on the
-    matches that matter, and the same result run after run (FLANN seeds its trees itself).
+    than brute force on 6180 model descriptors; it found the same nearest neighbour as brute force
+    for each of 600 perturbed model descriptors tried, and the same result run after run (FLANN
+    seeds its trees itself).
     """
 
     def __init__(
