@@ -123,7 +123,9 @@ def read_demonstrations(path: str | Path, namespace: str = DEFAULT_NAMESPACE) ->
             elif isinstance(value, GazeFixation):
                 fixations.setdefault(value.trial_id, []).append(value)
     if not trials:
-        raise DemonstrationFileError(f"{str(path)!r} holds no {topic_of_model(DemonstrationTrial).name} messages in namespace {namespace!r}")
+        raise DemonstrationFileError(
+            f"{str(path)!r} holds no {topic_of_model(DemonstrationTrial).name} messages in namespace {namespace!r}"
+        )
     out = []
     for trial_id, trial in trials.items():
         frames = sorted(poses.get(trial_id, []), key=lambda p: p.header.stamp_ns)
