@@ -16,7 +16,11 @@ On the wire (real router, every part its own process):
   subscriber, the sim at ``--rtf 1`` with the camera on (``surrogate camera`` rendering at 15 Hz)
   and a 200 Hz stand-in controller answering every state;
 - ``command_applied_next_tick``: the fraction of that controller's commands the sim applied at
-  the physics step right after the state they answer;
+  the physics step right after the state they answer (end to end: sim → router → controller →
+  router → sim within one 2.5 ms step), with ``command_lag_steps`` the whole histogram, and
+  ``command_applied_first_step_after_arrival`` the fraction applied at the first step after they
+  reached the sim's session (what the sim's own loop adds: with the camera rendering in it, a
+  command waited up to 65 ms);
 - ``stalled_camera_subscriber``: the same with one more subscriber to the camera keys that is
   stopped (SIGSTOP) for the whole run: joint-state rate and gap p99 against the run without;
 - ``lockstep_rtf``: sim seconds per wall second of ``sim --lockstep --rtf 0`` with four stand-in
@@ -140,7 +144,10 @@ def probe(out: Path, seconds: float) -> None:
     from services.bus import open_bus
     from services.config import BusConfig
 
+    import gc
+
     arrivals: list[int] = []
+    gc.freeze()  # a measuring instrument: no full collections in the middle of the run
     with open_bus(BusConfig(connect=(os.environ["SURROGATE_CONNECT"],), wait_for_router_s=30)) as bus:
         sub = bus.subscribe("sim/joint_states", callback=lambda item: arrivals.append(item.receive_ns))
         undeclare = bus.declare_alive("bench_probe")
@@ -212,6 +219,10 @@ def real_time_run(seconds: float, stall: bool, tmp: Path) -> dict[str, float]:
         "joint_state_gap_ms_max": round(max(gaps), 3),
         "joint_state_rate_hz": round(len(gaps) / ((times[-1] - times[0]) * 1e-9), 1),
         "command_applied_next_tick": round(float(sim_stats["command_applied_next_step"] or 0.0), 4),
+        "command_applied_first_step_after_arrival": round(
+            float(sim_stats["command_applied_first_step_after_arrival"] or 0.0), 4
+        ),
+        "command_lag_steps": sim_stats["command_lag_steps"],
         "joint_commands": sim_stats["joint_commands"],
         "samples": len(gaps),
     }
@@ -290,7 +301,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{key:<28}{medians[key]:>12}")
     for key, target in (("joint_state_gap_ms_p50", ""), ("joint_state_gap_ms_p99", "<= 7.5"),
                         ("joint_state_gap_ms_max", ""), ("joint_state_rate_hz", ""),
-                        ("command_applied_next_tick", ">= 0.99")):  # fmt: skip
+                        ("command_applied_next_tick", ">= 0.99"),
+                        ("command_applied_first_step_after_arrival", "")):  # fmt: skip
         print(f"{key:<28}{wire[key]:>12}{target:>10}")
     stall = figures["stalled_camera_subscriber"]
     assert isinstance(stall, dict)

@@ -13,6 +13,7 @@ every participant due at that tick has answered before it applies their commands
 
 from __future__ import annotations
 
+import gc
 import json
 import logging
 import queue
@@ -100,6 +101,9 @@ class SimNode:
         }
         self.gate = LockstepGate(bus, self.state_period_ns, cfg.lockstep_timeout_s) if cfg.lockstep else None
         self.stats = {"steps": 0, "states": 0, "publish_s": 0.0, "physics_s": 0.0, "lockstep_wait_s": 0.0}
+        self._previous_drain_ns = 0
+        self.commands_received = 0
+        self.commands_held = 0
         self.command_lag_steps: dict[int, int] = {}
         """Joint commands by how many physics steps after the state they answer they were applied
         (their header stamp is that state's): 0 = at the next physics step."""
@@ -140,12 +144,20 @@ class SimNode:
             self.grasps[msg.hand].command(msg.action, self.sim.data)
 
     def drain_commands(self) -> int:
+        """Apply every queued command; counts those that reached the bus before the previous drain
+        but were applied only now (held up on their way through this process)."""
         n = 0
+        drain_ns = time.time_ns()
         while True:
             try:
                 item = self._commands.get_nowait()
             except queue.Empty:
+                self._previous_drain_ns = drain_ns
                 return n
+            if isinstance(item.message, JointCommand):
+                self.commands_received += 1
+                if item.receive_ns < self._previous_drain_ns:
+                    self.commands_held += 1
             self.apply(item)
             n += 1
 
@@ -219,6 +231,9 @@ class SimNode:
             "joint_commands": n,
             "command_lag_steps": {str(k): v for k, v in sorted(lags.items())},
             "command_applied_next_step": lags.get(0, 0) / n if n else None,
+            "command_applied_first_step_after_arrival": (
+                1.0 - self.commands_held / self.commands_received if self.commands_received else None
+            ),
             "lockstep": None
             if self.gate is None
             else {
@@ -240,6 +255,8 @@ class SimNode:
             f", lockstep (timeout {self.cfg.lockstep_timeout_s:g} s)" if self.gate else "",
         )
         self.start_lockstep(stop)
+        gc.collect()
+        gc.freeze()  # a full collection over the model and the imported modules stalls a step by tens of ms
         wall_start = time.perf_counter()
         if self.publish_due():
             self._answered(stop)
