@@ -141,10 +141,10 @@ def processes(
 
 def probe(out: Path, seconds: float) -> None:
     """A subscriber process: wall receive times [ns] of joint states for ``seconds`` after the first."""
+    import gc
+
     from services.bus import open_bus
     from services.config import BusConfig
-
-    import gc
 
     arrivals: list[int] = []
     gc.freeze()  # a measuring instrument: no full collections in the middle of the run
