@@ -50,6 +50,13 @@ class CameraConfig(BaseModel):
         default=True, description="the sensor noise model (Asus Xtion: docs/vision.md); --no-noise: clean renders"
     )
     noise_seed: int = Field(default=0, ge=0, description="seed of the noise; each frame's from (seed, stamp)")
+    niceness: int = Field(
+        default=5,
+        ge=0,
+        le=19,
+        description="run this much nicer than a default process: on a busy machine the 200 Hz physics loop gets "
+        "the CPU before the 15 Hz renderer (0: same priority)",
+    )
 
 
 class CameraNode:
@@ -143,6 +150,8 @@ class CameraNode:
 
 
 def run(bus: Bus, cfg: CameraConfig, stop: threading.Event) -> None:
+    if cfg.niceness:
+        os.nice(cfg.niceness)  # lowering one's own priority needs no privilege
     node = CameraNode(bus, cfg)
     log.info("rendering sim/state at %g Hz, %dx%d", cfg.rate_hz, cfg.width, cfg.height)
     try:

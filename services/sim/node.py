@@ -265,7 +265,10 @@ class SimNode:
                 break
             if self.tick():
                 self._answered(stop)
-            pacer.wait(self.sim.time_s)
+                # pace per state period, not per physics step: the step after a state waits for
+                # wall time, the one in between (no one sees its state) follows at once, so a
+                # command answering a state has the whole 5 ms period to arrive before the next step
+                pacer.wait(self.sim.time_s)
         stats = self.statistics(time.perf_counter() - wall_start)
         if self.gate is not None:
             log.info(
