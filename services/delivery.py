@@ -21,6 +21,7 @@ dropped, counted and logged, as its queue does).
 from __future__ import annotations
 
 import logging
+import queue
 import threading
 import time
 from collections import deque
@@ -47,12 +48,13 @@ class _Entry:
 
 class Delivery:
     """The inbox and the thread that empties it (``threaded=False``: deliver in the caller's thread,
-    as the in-memory bus does for unit tests)."""
+    as the in-memory bus does for unit tests). The inbox is a C ``SimpleQueue``: the receive
+    thread's put and the delivery thread's wake-up are as cheap as Python allows."""
 
     def __init__(self, name: str = "delivery", threaded: bool = True) -> None:
         self.threaded = threaded
-        self._cond = threading.Condition()
-        self._inbox: deque[_Entry] = deque()
+        self._lock = threading.Lock()
+        self._inbox: queue.SimpleQueue[_Entry | None] = queue.SimpleQueue()
         self._pending: dict[int, deque[_Entry]] = {}
         self._closed = False
         self.delivered = 0
@@ -68,7 +70,7 @@ class Delivery:
             sub.feed(key, payload, receive_ns)
             return
         entry = _Entry(sub, key, payload, receive_ns)
-        with self._cond:
+        with self._lock:
             if self._closed:
                 return
             pending = self._pending.setdefault(id(sub), deque())
@@ -83,17 +85,14 @@ class Delivery:
                     sub.count_dropped(key)
                     return
             pending.append(entry)
-            self._inbox.append(entry)
-            self._cond.notify()
+        self._inbox.put(entry)
 
     def _run(self) -> None:
         while True:
-            with self._cond:
-                while not self._inbox and not self._closed:
-                    self._cond.wait()
-                if not self._inbox:
-                    return
-                entry = self._inbox.popleft()
+            entry = self._inbox.get()
+            if entry is None:
+                return
+            with self._lock:
                 if entry.superseded:
                     continue
                 pending = self._pending.get(id(entry.sub))
@@ -107,18 +106,19 @@ class Delivery:
 
     def forget(self, sub: Subscription) -> None:  # type: ignore[type-arg]
         """Drop what waits for a closed subscription."""
-        with self._cond:
+        with self._lock:
             for entry in self._pending.pop(id(sub), ()):
                 entry.superseded = True
 
     def backlog(self) -> int:
-        with self._cond:
-            return len(self._inbox)
+        return self._inbox.qsize()
 
     def close(self, timeout_s: float = 2.0) -> None:
         """Deliver what is queued (up to ``timeout_s``), then stop the thread."""
-        with self._cond:
+        with self._lock:
+            if self._closed:
+                return
             self._closed = True
-            self._cond.notify_all()
+        self._inbox.put(None)
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout_s)
