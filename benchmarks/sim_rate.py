@@ -49,7 +49,7 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from _bus_harness import REPO, RESULTS, child_env, router, surrogate
+from _bus_harness import REPO, RESULTS, child_env, router, surrogate, write_json
 
 DEFAULT_JSON = RESULTS / "sim_rate.json"
 CONTROLLERS = ("head", "torso", "left_arm", "right_arm")
@@ -310,9 +310,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'stalled: gap p99 ratio':<28}{stall['gap_p99_ratio']:>12}{'<= 1.1':>10}")
     print(f"{'lockstep_rtf':<28}{figures['lockstep_rtf']:>12}")
     print(f"{'lockstep_rtf_camera':<28}{figures['lockstep_rtf_camera']:>12}")
-    args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps(figures, indent=2) + "\n")
-    print(f"wrote {args.json}")
+    write_json(figures, args.json)
     return 0
 
 

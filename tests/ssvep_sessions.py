@@ -25,10 +25,10 @@ stimuli:
 """
 
 
-def short_scenario(path: Path, commands: list[str]) -> str:
-    """A scenario file at ``path``: 35 s of rest (the rest calibration), ``commands`` (script lines
-    such as ``"go: left"``), 10 s of rest; returns its path."""
-    lines = ["script:", "  - rest: 35", *(f"  - {c}" for c in commands), "  - rest: 10"]
+def short_scenario(path: Path, commands: list[str], first_rest_s: float = 35.0, last_rest_s: float = 10.0) -> str:
+    """A scenario file at ``path``: ``first_rest_s`` of rest (the rest calibration), ``commands``
+    (script lines such as ``"go: left"``), ``last_rest_s`` of rest; returns its path."""
+    lines = ["script:", f"  - rest: {first_rest_s:g}", *(f"  - {c}" for c in commands), f"  - rest: {last_rest_s:g}"]
     path.write_text(FOUR_ARROWS + "\n".join(lines) + "\n")
     return str(path)
 

@@ -13,16 +13,7 @@ from pathlib import Path
 
 import pytest
 from conftest import REPO, surrogate_command
-
-SCENARIO = """
-stimuli:
-  - {id: forward, frequency_hz: 6.0, phase_rad: 0.0, kind: direction, target: forward}
-  - {id: left, frequency_hz: 8.0, phase_rad: 1.5708, kind: direction, target: left}
-  - {id: right, frequency_hz: 9.0, phase_rad: 3.1416, kind: direction, target: right}
-  - {id: stop, frequency_hz: 10.0, phase_rad: 4.7124, kind: stop, target: stop}
-script:
-  - rest: 600
-"""
+from ssvep_sessions import short_scenario
 
 
 def test_a_misspelt_flag_is_an_error() -> None:
@@ -35,12 +26,11 @@ def test_a_misspelt_flag_is_an_error() -> None:
 
 @pytest.mark.slow
 def test_a_service_killed_mid_run_fails_the_experiment_and_is_named(tmp_path: Path) -> None:
-    scenario = tmp_path / "long_rest.yaml"
-    scenario.write_text(SCENARIO)
+    scenario = short_scenario(tmp_path / "long_rest.yaml", [], first_rest_s=600)
     sessions = tmp_path / "sessions"
     argv = surrogate_command(
         "experiment", "bci", "--online-only", "--no-plots", "--online-decoder", "fbcca", "--online-seed", "3",
-        "--online-scenario", str(scenario), "--online-log-dir", str(sessions), "--out", str(tmp_path),
+        "--online-scenario", scenario, "--online-log-dir", str(sessions), "--out", str(tmp_path),
         "--online-rtf", "1",
     )  # fmt: skip
     proc = subprocess.Popen(argv, cwd=REPO, env=os.environ.copy(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT)

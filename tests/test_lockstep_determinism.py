@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from ssvep_sessions import short_scenario
 
 from schemas.foxglove import RawImage
 from schemas.robot import JointCommand, JointState
@@ -89,20 +90,6 @@ def test_two_lockstep_runs_record_the_same_closed_loop_whatever_the_load(tmp_pat
     print(f"quiet run: rtf {quiet.real_time_factor:.2f}; with two burners: rtf {loaded.real_time_factor:.2f}")
 
 
-BCI_SCENARIO = """
-stimuli:
-  - {id: forward, frequency_hz: 6.0, phase_rad: 0.0, kind: direction, target: forward}
-  - {id: left, frequency_hz: 8.0, phase_rad: 1.5708, kind: direction, target: left}
-  - {id: right, frequency_hz: 9.0, phase_rad: 3.1416, kind: direction, target: right}
-  - {id: stop, frequency_hz: 10.0, phase_rad: 4.7124, kind: stop, target: stop}
-script:
-  - rest: 11
-  - go: left
-  - select: stop
-  - rest: 2
-"""
-
-
 def everything_on_sim_time(recording: Path) -> dict[str, list[tuple[int, str]]]:
     """Every message but the wall-clock heartbeats, per topic, in stamp order."""
     out: dict[str, list[tuple[int, str]]] = {}
@@ -119,12 +106,11 @@ def test_two_lockstep_bci_sessions_record_the_same_thing_whatever_the_load(tmp_p
     stimulus set, gaze, EEG chunk, score and intent is the same in both runs, to the byte."""
     from services.experiments.bci_online import OnlineConfig, run_online
 
-    scenario = tmp_path / "short.yaml"
-    scenario.write_text(BCI_SCENARIO)
+    scenario = short_scenario(tmp_path / "short.yaml", ["go: left", "select: stop"], first_rest_s=11, last_rest_s=2)
 
     def session(name: str) -> dict[str, object]:
         cfg = OnlineConfig(
-            scenario=str(scenario), seed=3, rtf=0.0, warmup_s=10.0, ssvep_args=("--rest-calibration-s", "10"),
+            scenario=scenario, seed=3, rtf=0.0, warmup_s=10.0, ssvep_args=("--rest-calibration-s", "10"),
             log_dir=str(tmp_path / name),
         )  # fmt: skip
         return run_online(cfg)
