@@ -91,6 +91,33 @@ class Bus(abc.ABC):
         self._delivery = Delivery(f"delivery {namespace}", threaded=threaded_delivery)
         self._clock: SimClock | None = None
         self._clock_lock = threading.Lock()
+        self._ready = False
+        self._ready_callbacks: list[Callable[[], None]] = []
+
+    # -- readiness -------------------------------------------------------------------------------
+    def ready(self) -> None:
+        """Say that this session's service has created its subscriptions and publishers: what
+        waits for that (the liveliness token of :func:`services.runtime.service_main`) happens now.
+        Idempotent; :func:`services.ticks.ticks` calls it when its loop starts."""
+        with self._clock_lock:
+            if self._ready:
+                return
+            self._ready = True
+            callbacks, self._ready_callbacks = self._ready_callbacks, []
+        for callback in callbacks:
+            callback()
+
+    def when_ready(self, callback: Callable[[], None]) -> None:
+        """Run ``callback`` once :meth:`ready` has been called (at once if it has)."""
+        with self._clock_lock:
+            if not self._ready:
+                self._ready_callbacks.append(callback)
+                return
+        callback()
+
+    @property
+    def is_ready(self) -> bool:
+        return self._ready
 
     def _check_may_read(self, what: str, keys: list[str]) -> None:
         if keys and self.role not in EVALUATION_ROLES:

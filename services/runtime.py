@@ -31,6 +31,18 @@ from services.logs import setup_logging
 
 C = TypeVar("C", bound=BaseModel)
 HEARTBEAT_PERIOD_S = 1.0
+READY_REMINDER_S = 30.0
+"""A service that has not called ``bus.ready()`` this long after starting is told so in its log."""
+
+
+def _not_ready_yet(bus: Bus, name: str, log: logging.Logger) -> None:
+    if not bus.is_ready:
+        log.warning(
+            "%s has not said it is ready after %.0f s, so its liveliness token is not declared: "
+            "call bus.ready() once its subscriptions exist (a ticks() loop does it when it starts)",
+            name,
+            READY_REMINDER_S,
+        )
 
 
 class Heartbeat:
@@ -73,6 +85,31 @@ class Heartbeat:
 
     def stop(self) -> None:
         self._stop.set()
+
+
+def alive_when_ready(bus: Bus, name: str) -> Callable[[], None]:
+    """Declare ``name``'s liveliness token once the service calls ``bus.ready()`` (its
+    subscriptions and publishers exist; every ``ticks()`` loop says so when it starts), so a
+    message sent the moment the token appears is not lost. Returns the undeclarer."""
+    tokens: list[Callable[[], None]] = []
+    lock = threading.Lock()
+    closed = False
+
+    def declare() -> None:
+        with lock:
+            if not closed:
+                tokens.append(bus.declare_alive(name))
+
+    def undeclare() -> None:
+        nonlocal closed
+        with lock:
+            closed = True
+            for token in tokens:
+                token()
+            tokens.clear()
+
+    bus.when_ready(declare)
+    return undeclare
 
 
 def install_stop_signals(stop: threading.Event) -> None:
@@ -149,16 +186,20 @@ def service_main(
         log.error("%s", exc)
         return 2
     with bus:
-        undeclare = bus.declare_alive(name)
+        undeclare = alive_when_ready(bus, name)
         from services.supervisor.orphan import watch_orphaning
 
         stop_watching = watch_orphaning(stop.set, bus.cfg.connect)  # supervisor gone, or the router for good
         clock = bus.sim_clock()
         heartbeat = Heartbeat(bus, name, clock.now_ns).start()
+        reminder = threading.Timer(READY_REMINDER_S, _not_ready_yet, (bus, name, log))
+        reminder.daemon = True
+        reminder.start()
         log.info("%s up (pid %d, %s)", name, os.getpid(), bus.cfg.describe())
         try:
             run(bus, cfg, stop)
         finally:
+            reminder.cancel()
             heartbeat.stop()
             stop_watching()
             undeclare()

@@ -108,6 +108,7 @@ class TickLoop:
     # -- loop thread ---------------------------------------------------------------------------
     def __iter__(self) -> Iterator[Tick]:
         remove = self._clock.add_listener(self._on_clock)
+        self._bus.ready()  # the loop's subscriptions exist: the service's liveliness token may go up
         undeclare = None
         if self.participant:
             key = lockstep_token_key(self.participant, self.period_ns, self._bus.namespace)

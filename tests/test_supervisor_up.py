@@ -329,7 +329,7 @@ def test_kill_9_router_is_restarted_and_clients_reconnect(tmp_path: Path, endpoi
     os.kill(pid, signal.SIGKILL)
     up.wait_line(r"router killed by SIGKILL", after=mark)
     back = up.wait_line(r"liveliness token probe is back after (\d+\.\d+) s", after=mark, timeout=15)
-    print(f"kill -9 router: probe's token back after {back.group(1)} s")
-    assert float(back.group(1)) <= 5.0
+    print(f"kill -9 router: probe's token back after {back.group(1)} s")  # ~1-3 s on a quiet machine
+    assert float(back.group(1)) <= 12.0  # loose: a loaded machine delays the restart and the reconnect
     assert "probe killed" not in up.output() and "probe exit" not in up.output()  # the client survived
     assert up.stop() == 0

@@ -112,6 +112,7 @@ def run_lockstep(bus: Bus, cfg: ClockSourceConfig, stop: threading.Event) -> Non
 
 
 def run(bus: Bus, cfg: ClockSourceConfig, stop: threading.Event) -> None:
+    bus.ready()
     (run_lockstep if cfg.lockstep else run_real_time)(bus, cfg, stop)
 
 

@@ -30,6 +30,7 @@ class ProbeExit(SystemExit):
 
 
 def run(bus: Bus, cfg: ProbeConfig, stop: threading.Event) -> None:
+    bus.ready()
     if cfg.exit_after_s > 0:
         if not stop.wait(cfg.exit_after_s):
             raise ProbeExit(cfg.exit_code)

@@ -142,6 +142,7 @@ def run(bus: Bus, cfg: ReplayConfig, stop: threading.Event) -> None:
         raise RecordingError("no recording given: surrogate replay FILE [FILE...]")
     for path in cfg.files:
         _check(path)
+    bus.ready()  # a publisher only: nothing to subscribe before its token goes up
     source_ns = cfg.recorded_namespace or recorded_namespace(cfg.files[0])
     selection = Selection(
         recorded_namespace=source_ns,

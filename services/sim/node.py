@@ -254,6 +254,7 @@ class SimNode:
             f"at {self.cfg.camera_rate_hz:g} Hz" if self.cfg.camera else "off",
             f", lockstep (timeout {self.cfg.lockstep_timeout_s:g} s)" if self.gate else "",
         )
+        self.bus.ready()
         self.start_lockstep(stop)
         gc.collect()
         gc.freeze()  # a full collection over the model and the imported modules stalls a step by tens of ms

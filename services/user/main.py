@@ -64,10 +64,14 @@ class AttentionPublisher:
     """Publishes the gaze on change and whenever ``period_ns`` of sim time has passed."""
 
     def __init__(self, bus: Bus, period_ns: int) -> None:
+        self._bus = bus
         self._pub = bus.publisher("user/attention")
         self._period_ns = period_ns
         self._last: tuple[int, str, str] | None = None
         self._last_ns = -(1 << 62)
+
+    def ready(self) -> None:
+        self._bus.ready()
 
     def offer(self, gaze: Gaze, now_ns: int) -> None:
         stimulus = gaze.stimulus
@@ -182,6 +186,7 @@ def read_key_stream() -> Callable[[float], str | None]:
 
 
 def run_keys(stop: threading.Event, clock: SimClock, offers: LatestOffer, publisher: AttentionPublisher) -> None:
+    publisher.ready()
     read_key = read_key_stream()
     gaze = Gaze(0, None, "rest")
     shown_set: int | None = None
