@@ -20,7 +20,9 @@ def test_a_message_sent_when_the_token_appears_is_received(router: BusConfig) ->
         for i in range(TRIES):
             name = f"ready_{i}"
             appeared = threading.Event()
-            unwatch = watcher.watch_liveliness(lambda service, alive, n=name: alive and service == n and appeared.set())
+            unwatch = watcher.watch_liveliness(
+                lambda service, alive, n=name, seen=appeared: alive and service == n and seen.set()
+            )
             with open_bus(router) as service_bus:
                 undeclare = alive_when_ready(service_bus, name)  # what service_main does
                 stop = threading.Event()
