@@ -5,7 +5,7 @@ Sub-commands:
 - ``bci``: offline SSVEP evaluation (:mod:`services.experiments.bci_offline`) and the online run
   in the stack on the experiment harness (:mod:`services.experiments.bci_online`, in lockstep):
   by default ``--online-decoder tdca+fbcca`` on subject seeds 1000-1005 (``--online-seeds``),
-  pooled. Writes ``bci.json``, ``bci_accuracy.png`` and ``bci_itr.png``.
+  pooled. Writes ``bci.json``, ``bci_accuracy.png``, ``bci_itr.png`` and ``bci_online.png``.
 
 A part of the stack that crashes, or a run that cannot finish, ends the command with a non-zero
 status that names it (the figures gathered so far are still written); a misspelt flag is an error.
@@ -57,6 +57,36 @@ def plot_offline(offline: dict, out_dir: Path) -> list[Path]:  # type: ignore[ty
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+def plot_online(online: dict, out_dir: Path) -> Path:  # type: ignore[type-arg]
+    """Per session: commands recognised within 2.5 s; and every command's delay from gaze arrival."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sessions = online.get("sessions") or [online]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.6))
+    seeds = [str(s["seed"]) for s in sessions]
+    left.bar(seeds, [100 * s["recognised_within_2_5s"] for s in sessions], color="tab:blue")
+    left.axhline(85, color="tab:red", ls="--", label="target 85 %")
+    left.set(xlabel="subject seed", ylabel="recognised within 2.5 s [%]", ylim=(0, 105))
+    left.legend(loc="lower right")
+    delays = [c["delay_s"] for s in sessions for c in s["commands"] if c["delay_s"] is not None]
+    right.hist(delays, bins=24, color="tab:green")
+    right.axvline(2.5, color="tab:red", ls="--", label="2.5 s")
+    right.set(xlabel="gaze arrival -> intent [s]", ylabel="commands")
+    right.legend()
+    fig.suptitle(
+        f"online BCI ({online.get('decoder', '')}), pooled {100 * online['recognised_within_2_5s']:.1f} % within 2.5 s, "
+        f"{online['false_activations_per_min']:.2f} false activations/min, {100 * online['wrong_command_rate']:.1f} % wrong"
+    )
+    fig.tight_layout()
+    path = out_dir / "bci_online.png"
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 ONLINE_DEFAULTS = {"online_decoder": "tdca+fbcca", "online_seeds": "1000-1005", "online_rtf": 0.0}
@@ -125,6 +155,9 @@ def cmd_bci(args: argparse.Namespace) -> int:
     if "offline" in report and not args.no_plots:
         for path in plot_offline(report["offline"], out_dir):  # type: ignore[arg-type]
             print(f"wrote {path}")
+    online_figures = report.get("online")
+    if isinstance(online_figures, dict) and "recognised_within_2_5s" in online_figures and not args.no_plots:
+        print(f"wrote {plot_online(online_figures, out_dir)}")
     if failure is not None:
         print(f"surrogate experiment bci: the online part failed: {failure}", file=sys.stderr)
         return 1
