@@ -14,6 +14,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from schemas.registry import DEFAULT_NAMESPACE, check_namespace
+from services.bus_api import BusError
 
 DEFAULT_ROUTER = "tcp/127.0.0.1:7447"
 BusRole = Literal["service", "evaluator", "user_standin"]
@@ -62,7 +63,39 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
         "--namespace",
         help=f"key prefix shared by one run (env SURROGATE_NAMESPACE; default {DEFAULT_NAMESPACE!r})",
     )
-    group.add_argument("--zenoh-config", type=Path, help="a Zenoh JSON5 config file to start from")
+    group.add_argument(
+        "--zenoh-config",
+        type=Path,
+        help=f"a Zenoh JSON5 config file to start from, e.g. the service's credentials (env {ZENOH_CONFIG_ENV})",
+    )
+
+
+class ZenohConfigError(BusError, ValueError):
+    """The Zenoh config file a flag or ``SURROGATE_ZENOH_CONFIG`` names is not there (a
+    ``BusError``, so a service reports it and exits 2 as when the router is unreachable)."""
+
+
+ZENOH_CONFIG_ENV = "SURROGATE_ZENOH_CONFIG"
+"""Environment variable naming a service's Zenoh client config file (what ``--zenoh-config``
+gives): how a stack hands each service its credentials (``surrogate acl generate``)."""
+
+
+def zenoh_config_from_env(flag: Path | None = None) -> Path | None:
+    """``flag`` if given, else the file named by ``SURROGATE_ZENOH_CONFIG`` (unset or empty: none).
+
+    Raises :class:`ZenohConfigError` naming the variable when the file does not exist."""
+    if flag is not None:
+        path, source = flag, "--zenoh-config"
+    else:
+        value = os.environ.get(ZENOH_CONFIG_ENV, "")
+        if not value:
+            return None
+        path, source = Path(value), ZENOH_CONFIG_ENV
+    if not path.is_file():
+        raise ZenohConfigError(
+            f"{source} names {str(path)!r}, which is not a file; expected a Zenoh JSON5 client config"
+        )
+    return path
 
 
 def bus_config_from_args(args: argparse.Namespace, role: BusRole = "service") -> BusConfig:
@@ -72,7 +105,7 @@ def bus_config_from_args(args: argparse.Namespace, role: BusRole = "service") ->
         connect=tuple(connect),
         listen=tuple(args.listen or ()),
         namespace=args.namespace or os.environ.get("SURROGATE_NAMESPACE", DEFAULT_NAMESPACE),
-        config_file=args.zenoh_config,
+        config_file=zenoh_config_from_env(args.zenoh_config),
         role=role,
         lockstep=os.environ.get("SURROGATE_LOCKSTEP", "") not in ("", "0"),
     )

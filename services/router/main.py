@@ -17,6 +17,20 @@ from services.logs import setup_logging
 from services.runtime import install_stop_signals
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[2] / "compose" / "zenoh-router.json5"
+ACCESS_CONTROL_LOG = "warn,zenoh::net::routing::interceptor::access_control=trace"
+"""Zenoh's warnings (a TLS peer without a certificate: ``peer sent no certificates``), and its
+access-control decisions, which it logs at trace level only, refused ones as
+``<zid> on ...+Username(ui)+... is unauthorized to Put (ingress) on surrogate/bci/intent``."""
+
+
+def start_zenoh_log(directive: str) -> None:
+    """Send Zenoh's Rust log to stderr with ``directive`` (``RUST_LOG`` wins when set).
+
+    The one place outside ``services/bus.py`` that imports zenoh: only the router process does,
+    and only on request."""
+    import zenoh
+
+    zenoh.init_log_from_env_or(directive)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -36,8 +50,16 @@ def main(argv: list[str] | None = None) -> int:
         help="Zenoh JSON5 router config (default compose/zenoh-router.json5 when present)",
     )
     parser.add_argument("--log-level", default=None)
+    parser.add_argument(
+        "--log-refusals",
+        action="store_true",
+        help="log every message the access control refuses (Zenoh's own log on stderr; it also logs the "
+        "messages it lets through, so keep this for audits and tests)",
+    )
     args = parser.parse_args(argv)
     log = setup_logging("router", args.log_level)
+    if args.log_refusals:
+        start_zenoh_log(ACCESS_CONTROL_LOG)
     config = args.config or (DEFAULT_CONFIG if DEFAULT_CONFIG.exists() else None)
     if config is not None and not config.exists():
         parser.error(f"router config {config} does not exist")

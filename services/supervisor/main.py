@@ -16,7 +16,7 @@ import sys
 import threading
 from pathlib import Path
 
-from services.config import DEFAULT_ROUTER, BusConfig
+from services.config import DEFAULT_ROUTER, BusConfig, zenoh_config_from_env
 from services.logs import setup_logging
 from services.supervisor.commands import without_missing
 from services.supervisor.logs import PrefixedOutput
@@ -85,7 +85,9 @@ def bus_config(args: argparse.Namespace) -> BusConfig:
     env_connect = os.environ.get("SURROGATE_CONNECT")
     connect = _names(args.connect) or (env_connect.split(",") if env_connect else [DEFAULT_ROUTER])
     namespace = args.namespace or os.environ.get("SURROGATE_NAMESPACE") or "surrogate"
-    return BusConfig(connect=tuple(connect), namespace=namespace, wait_for_router_s=10.0)
+    return BusConfig(
+        connect=tuple(connect), namespace=namespace, wait_for_router_s=10.0, config_file=zenoh_config_from_env()
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
