@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         "--listen",
         action="append",
         metavar="ENDPOINT",
-        help=f"endpoint to listen on (repeatable; default {DEFAULT_ROUTER})",
+        help=f"endpoint to listen on (repeatable; replaces the config's; default: the config's, else {DEFAULT_ROUTER})",
     )
     parser.add_argument(
         "--config",
@@ -68,7 +68,11 @@ def main(argv: list[str] | None = None) -> int:
     stop = threading.Event()
     install_stop_signals(stop)
     try:
-        run_router(args.listen or [DEFAULT_ROUTER], config, stop)
+        if not args.listen and config is not None:
+            log.info("listening on the endpoints in %s", config)
+        # --listen replaces the config's endpoints; without it a config keeps its own (a generated
+        # config listens on loopback and on the TLS port for the other hosts' routers)
+        run_router(args.listen or ([] if config is not None else [DEFAULT_ROUTER]), config, stop)
     except BusError as exc:
         log.error("%s", exc)
         return 2
