@@ -94,8 +94,9 @@ def compare(
     for key in keys:
         near = dict(zip(sender[key].sequences, sender[key].log_ns, strict=True))
         got = set(receiver.get(key, KeyRecord()).sequences)
-        if not got:
-            result.append(Crossing(key, len(near), 0, len(near), len(near), 0))
+        if not got:  # nothing arrived: all the sender recorded was lost crossing
+            in_window = sum(1 for t in near.values() if window_ns[0] <= t <= window_ns[1])
+            result.append(Crossing(key, len(near), 0, len(near), len(near), in_window))
             continue
         low, high = min(got), max(got)
         lost = [near[q] for q in near if low <= q <= high and q not in got]

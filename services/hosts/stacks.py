@@ -87,11 +87,17 @@ def host_env(deploy: Path, host: str, extra: dict[str, str] | None = None) -> di
 
 
 def start_on(
-    hosts: TwoHosts, namespace: str, name: str, argv: list[str], env: dict[str, str], logs: Path
+    hosts: TwoHosts,
+    namespace: str,
+    name: str,
+    argv: list[str],
+    env: dict[str, str],
+    logs: Path,
+    module: str = "services.cli",
 ) -> HostProcess:
-    """``argv`` (after ``python -m services.cli``) inside ``namespace``."""
+    """``python -m MODULE ARGV`` (by default ``surrogate ARGV``) inside ``namespace``."""
     proc = subprocess.Popen(
-        [*hosts.exec_prefix(namespace), sys.executable, "-m", "services.cli", *argv],
+        [*hosts.exec_prefix(namespace), sys.executable, "-m", module, *argv],
         cwd=REPO,
         env=env,
         stdout=subprocess.PIPE,
