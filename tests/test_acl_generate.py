@@ -109,3 +109,15 @@ def test_the_zenoh_config_variable_names_the_missing_file(monkeypatch: pytest.Mo
     present.write_text("{}")
     monkeypatch.setenv(ZENOH_CONFIG_ENV, str(present))
     assert zenoh_config_from_env() == present
+
+
+def test_the_plain_two_host_router_configs_parse_and_the_operator_dials_the_robot() -> None:
+    import zenoh
+    from conftest import REPO
+
+    robot_file, operator_file = (REPO / "compose" / f"zenoh-router-{h}.json5" for h in ("robot", "operator"))
+    robot, operator = (json.loads(str(zenoh.Config.from_file(str(p)))) for p in (robot_file, operator_file))
+    assert robot["mode"] == operator["mode"] == "router"
+    network = [e for e in robot["listen"]["endpoints"] if not e.startswith("tcp/127.0.0.1:")]
+    assert operator["connect"]["endpoints"] == network, "the operator must dial the robot's network listener"
+    assert robot["scouting"]["multicast"]["enabled"] is False and operator["scouting"]["multicast"]["enabled"] is False

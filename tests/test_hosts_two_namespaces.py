@@ -15,11 +15,12 @@ import os
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from schemas.registry import QueuePolicy, topic_for_key
 from services.acl.deployment import Host, generate
-from services.hosts.crossing import compare, read_keys, read_summary
+from services.hosts.crossing import compare, one_way_latency_ns, read_keys, read_summary
 from services.hosts.netns import TwoHosts, why_not_available
 from services.hosts.stacks import host_env, start_on
 
@@ -113,6 +114,13 @@ def test_every_key_crosses_and_a_cut_link_heals_with_the_loss_counted(tmp_path: 
             far = set(sent[key].sequences)
             near = [q for q in got[key].sequences if min(far) <= q <= max(far)]
             assert set(near) <= far, f"{key} (lossless) lost messages crossing to the robot"
+
+    print("extra one-way latency of crossing (operator's receive time minus the robot's), outside the cut:")
+    for name in ("sim/clock", "sim/camera/rgb", "bci/eeg"):
+        key = next(k for k in got if topic_for_key(k).name == name)
+        near, far = (sent, got) if name.startswith("sim/") else (got, sent)
+        delta = one_way_latency_ns(near[key], far[key])
+        print(f"  {name}: p50 {np.percentile(delta, 50) / 1e3:.0f} us, p99 {np.percentile(delta, 99) / 1e3:.0f} us")
 
     tail_ns = cut_end_ns + 5_000_000_000
     clock = next(k for k in got if k.endswith("/sim/clock"))
