@@ -35,6 +35,8 @@ def test_compare_separates_loss_on_the_link_from_loss_before_it() -> None:
     assert c.lost_on_link == len((cut | {17, 803}) - witness_lost)
     assert c.lost_in_window == len(cut - witness_lost)
     assert np.all(one_way_latency_ns(sender["k"], receiver["k"]) == 50)
+    outside = one_way_latency_ns(sender["k"], receiver["k"], (0, 499_999))
+    assert outside.size == len([q for q in far if q >= 500]) and np.all(outside == 50)
 
 
 def test_a_key_that_never_arrived_is_all_lost() -> None:

@@ -119,7 +119,7 @@ def test_every_key_crosses_and_a_cut_link_heals_with_the_loss_counted(tmp_path: 
     for name in ("sim/clock", "sim/camera/rgb", "bci/eeg"):
         key = next(k for k in got if topic_for_key(k).name == name)
         near, far = (sent, got) if name.startswith("sim/") else (got, sent)
-        delta = one_way_latency_ns(near[key], far[key])
+        delta = one_way_latency_ns(near[key], far[key], window)
         print(f"  {name}: p50 {np.percentile(delta, 50) / 1e3:.0f} us, p99 {np.percentile(delta, 99) / 1e3:.0f} us")
 
     tail_ns = cut_end_ns + 5_000_000_000

@@ -106,10 +106,16 @@ def compare(
     return result
 
 
-def one_way_latency_ns(sender: KeyRecord, receiver: KeyRecord) -> np.ndarray:
+def one_way_latency_ns(sender: KeyRecord, receiver: KeyRecord, exclude_ns: tuple[int, int] | None = None) -> np.ndarray:
     """Receive time on the far host minus receive time on the near host for each sequence number
     both hold [ns]: the extra time crossing costs (both clocks are the same machine's here; on
-    two machines this needs synchronised clocks, e.g. PTP)."""
+    two machines this needs synchronised clocks, e.g. PTP). ``exclude_ns``: leave out messages the
+    near host received in this ``(start, end)`` [ns since the Unix epoch], e.g. a cut link."""
     near = dict(zip(sender.sequences, sender.log_ns, strict=True))
-    deltas = [far - near[seq] for seq, far in zip(receiver.sequences, receiver.log_ns, strict=True) if seq in near]
+    low, high = exclude_ns if exclude_ns is not None else (1, 0)
+    deltas = [
+        far - near[seq]
+        for seq, far in zip(receiver.sequences, receiver.log_ns, strict=True)
+        if seq in near and not low <= near[seq] <= high
+    ]
     return np.asarray(deltas, dtype=np.int64)
