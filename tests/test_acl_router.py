@@ -152,3 +152,20 @@ def test_a_client_without_a_certificate_cannot_join_the_link_between_routers(tmp
         with open_bus(bus_config(link, with_cert)):
             pass  # a certificate signed by the deployment's CA joins
     assert "peer sent no certificates" in (tmp_path / "router.log").read_text()
+
+
+def test_a_router_config_without_listen_flags_keeps_its_own_endpoints(tmp_path: Path) -> None:
+    """A generated config listens on loopback and on the TLS port: ``--config`` alone must open both
+    (``--listen`` used to be filled with the default and replaced them)."""
+    from conftest import free_port, wait_for_port
+
+    ports = free_port(), free_port()
+    config = tmp_path / "router.json5"
+    config.write_text(json.dumps({"mode": "router", "listen": {"endpoints": [f"tcp/127.0.0.1:{p}" for p in ports]}}))
+    proc = subprocess.Popen(surrogate_command("router", "--config", str(config)), cwd=REPO)
+    try:
+        for port in ports:
+            wait_for_port(port, timeout=10)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
