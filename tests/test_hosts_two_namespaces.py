@@ -4,7 +4,8 @@ router, the sim and the camera (and a witness recorder of what it published); th
 runs the router, the recorder, ui, eeg, ssvep and the user.
 
 Shown: every key published on either host reaches the operator's recorder; a 5 s cut of the
-cable heals without a restart; the messages lost in the cut are exactly the sequence numbers
+cable heals without a restart; a client without a certificate cannot join the TLS link between
+the routers (one with the deployment's certificate can); the messages lost in the cut are exactly the sequence numbers
 missing from the operator's recording (counted against the robot's witness recording), and
 nothing was lost before the cut on lossless keys."""
 
@@ -12,6 +13,8 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -19,10 +22,10 @@ import numpy as np
 import pytest
 
 from schemas.registry import QueuePolicy, topic_for_key
-from services.acl.deployment import Host, generate
+from services.acl.deployment import TLS_PORT, Host, generate
 from services.hosts.crossing import compare, one_way_latency_ns, read_keys, read_summary
 from services.hosts.netns import TwoHosts, why_not_available
-from services.hosts.stacks import host_env, start_on
+from services.hosts.stacks import REPO, host_env, start_on
 
 pytestmark = [
     pytest.mark.slow,
@@ -34,6 +37,45 @@ OPERATOR_KEYS = {"bci/eeg", "bci/scores", "ui/stimuli", "ui/view", "user/attenti
 STEADY_S = 12.0
 CUT_S = 5.0
 AFTER_S = 15.0
+
+
+JOIN = """
+import sys
+from pathlib import Path
+from services.bus import open_bus
+from services.bus_api import BusError
+from services.config import BusConfig
+try:
+    open_bus(BusConfig(connect=(sys.argv[1],), config_file=Path(sys.argv[2]), wait_for_router_s=3.0)).close()
+except BusError as exc:
+    print(exc)
+    sys.exit(3)
+"""
+
+
+def join_link(hosts: TwoHosts, deploy: Path, tmp: Path, certificate: str) -> subprocess.CompletedProcess[str]:
+    """From the operator host, a client dials the robot router's TLS port with the operator's
+    recorder credentials and the CA, ``with`` or ``without`` a certificate of its own."""
+    tls = {"root_ca_certificate": str(deploy / "operator/tls/ca.pem")}
+    if certificate == "with":
+        tls |= {
+            "enable_mtls": True,
+            "connect_certificate": str(deploy / "operator/tls/router_operator.pem"),
+            "connect_private_key": str(deploy / "operator/tls/router_operator.key"),
+        }
+    config = json.loads((deploy / "operator/clients/recorder.json5").read_text())
+    config["transport"]["link"] = {"tls": tls}
+    path = tmp / f"join_{certificate}.json5"
+    path.write_text(json.dumps(config))
+    argv = [
+        *hosts.exec_prefix(hosts.operator),
+        sys.executable,
+        "-c",
+        JOIN,
+        f"tls/{hosts.robot_address}:{TLS_PORT}",
+        str(path),
+    ]
+    return subprocess.run(argv, cwd=REPO, capture_output=True, text=True, timeout=30)
 
 
 def test_every_key_crosses_and_a_cut_link_heals_with_the_loss_counted(tmp_path: Path) -> None:
@@ -65,7 +107,9 @@ def test_every_key_crosses_and_a_cut_link_heals_with_the_loss_counted(tmp_path: 
                 tmp_path,
             )
             operator.wait_for_line("services ready", 120)
-            time.sleep(STEADY_S)
+            t_steady = time.monotonic()
+            joins = {name: join_link(hosts, deploy, tmp_path, name) for name in ("without", "with")}
+            time.sleep(max(0.0, STEADY_S - (time.monotonic() - t_steady)))
             cut_start_ns = time.time_ns()
             hosts.link_down()
             time.sleep(CUT_S)
@@ -76,6 +120,8 @@ def test_every_key_crosses_and_a_cut_link_heals_with_the_loss_counted(tmp_path: 
             for process in (operator, witness, robot):
                 if process is not None:
                     process.stop()
+    assert joins["without"].returncode == 3, f"a client without a certificate joined: {joins['without']}"
+    assert joins["with"].returncode == 0, f"a client with the deployment's certificate did not join: {joins['with']}"
     for process in (robot, operator):
         restarts = [line for line in process.lines if "restart" in line.lower() or "exited" in line.lower()]
         assert not restarts, f"{process.name} restarted a service: {restarts}"
