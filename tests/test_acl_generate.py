@@ -121,3 +121,15 @@ def test_the_plain_two_host_router_configs_parse_and_the_operator_dials_the_robo
     network = [e for e in robot["listen"]["endpoints"] if not e.startswith("tcp/127.0.0.1:")]
     assert operator["connect"]["endpoints"] == network, "the operator must dial the robot's network listener"
     assert robot["scouting"]["multicast"]["enabled"] is False and operator["scouting"]["multicast"]["enabled"] is False
+
+
+def test_grants_follow_the_namespace_and_a_host_names_its_addresses() -> None:
+    by_service = grants(["walking"], namespace="lab/robot-a")
+    keys = {g.key_expr for g in by_service["walking"]}
+    assert "lab/robot-a/cmd/base_velocity" in keys and "lab/robot-a/diag/walking" in keys
+    assert all(k.startswith("lab/robot-a/") for k in keys)
+    acl = access_control(by_service, namespace="lab/robot-a")
+    assert {r["id"]: r for r in acl["rules"]}["read"]["key_exprs"] == ["lab/robot-a/**"]
+    assert Host.parse("robot=10.0.0.5,robot.local") == Host("robot", ("10.0.0.5", "robot.local"))
+    with pytest.raises(AclError, match="service name 'Bad-Name'"):
+        grants(["Bad-Name"])
