@@ -70,6 +70,7 @@ def test_a_rogue_command_never_reaches_the_sim_and_the_rightful_one_does(tmp_pat
             with (
                 open_bus(bus_config(endpoint, clients / "recorder.json5")) as observer,
                 open_bus(bus_config(endpoint, clients / "ui.json5")) as rogue,
+                open_bus(bus_config(endpoint, clients / "planner.json5")) as planner,
                 open_bus(bus_config(endpoint, clients / "walking.json5")) as walking,
             ):
                 odometry: list[Odometry] = []
@@ -89,6 +90,7 @@ def test_a_rogue_command_never_reaches_the_sim_and_the_rightful_one_does(tmp_pat
 
                 start = odometry[-1].pose.position
                 drive(rogue, 0.1, 1.5)  # 0.1 m/s: the sim's speed limit
+                drive(planner, 0.1, 0.5)  # the planner asks the walking controller (planner/base_velocity)
                 rogue.publisher("bci/intent").publish(
                     Intent(
                         header=Header(stamp_ns=0),
@@ -119,6 +121,7 @@ def test_a_rogue_command_never_reaches_the_sim_and_the_rightful_one_does(tmp_pat
     text = log.read_text()
     assert re.search(r"Username\(ui\).*unauthorized to Put \(ingress\) on surrogate/cmd/base_velocity", text)
     assert re.search(r"Username\(ui\).*unauthorized to Put \(ingress\) on surrogate/bci/intent", text)
+    assert re.search(r"Username\(planner\).*unauthorized to Put \(ingress\) on surrogate/cmd/base_velocity", text)
     assert not re.search(r"Username\(walking\).*unauthorized to Put \(ingress\) on surrogate/cmd/base_velocity", text)
 
 
