@@ -43,6 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=RESULTS / "stack_rtf.json")
     args = parser.parse_args(argv)
 
+    from schemas.foxglove import RawImage
     from schemas.robot import Clock
     from services.experiments.harness import RunContext, RunSpec, read_recording, run_stack
     from services.supervisor.stack import load_stack, select
@@ -78,7 +79,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"demo stack without {args.without or 'nothing'} in real time for {args.seconds:g} s ...", flush=True)
         outcome = run_stack(spec, measure, progress_every_s=10.0)
         clocks = [(r.log_time_ns, r.message.header.stamp_ns) for r in read_recording(outcome.recording, types=(Clock,))]  # type: ignore[attr-defined]
-        frames = sum(1 for r in read_recording(outcome.recording, {"sim/camera/rgb"}))
+        images = read_recording(outcome.recording, types=(RawImage,))
+        frames = sum(1 for r in images if r.message.encoding == "rgb8")  # type: ignore[attr-defined]
     wall = window["end"] - window["start"]
     (w0, s0), (w1, s1) = clocks[0], clocks[-1]
     rtf = (s1 - s0) / (w1 - w0)

@@ -246,6 +246,11 @@ def open_bus(cfg: BusConfig | None = None) -> ZenohBus:
     return ZenohBus(cfg or BusConfig())
 
 
+def start_zenoh_log(directive: str) -> None:
+    """Send Zenoh's own (Rust) log to stderr with ``directive`` (``RUST_LOG`` wins when set)."""
+    zenoh.init_log_from_env_or(directive)
+
+
 def run_router(listen: list[str], config_file: Path | None, stop: threading.Event) -> None:
     """Run a Zenoh router in this process until ``stop`` is set."""
     try:
@@ -299,4 +304,13 @@ class BareZenoh:
         self.session.close()
 
 
-__all__ = ["DEFAULT_NAMESPACE", "BareZenoh", "BusConfig", "BusError", "ZenohBus", "open_bus", "run_router"]
+__all__ = [
+    "DEFAULT_NAMESPACE",
+    "BareZenoh",
+    "BusConfig",
+    "BusError",
+    "ZenohBus",
+    "open_bus",
+    "run_router",
+    "start_zenoh_log",
+]

@@ -23,16 +23,6 @@ access-control decisions, which it logs at trace level only, refused ones as
 ``<zid> on ...+Username(ui)+... is unauthorized to Put (ingress) on surrogate/bci/intent``."""
 
 
-def start_zenoh_log(directive: str) -> None:
-    """Send Zenoh's Rust log to stderr with ``directive`` (``RUST_LOG`` wins when set).
-
-    The one place outside ``services/bus.py`` that imports zenoh: only the router process does,
-    and only on request."""
-    import zenoh
-
-    zenoh.init_log_from_env_or(directive)
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="surrogate router", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -58,12 +48,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     log = setup_logging("router", args.log_level)
-    if args.log_refusals:
-        start_zenoh_log(ACCESS_CONTROL_LOG)
     config = args.config or (DEFAULT_CONFIG if DEFAULT_CONFIG.exists() else None)
     if config is not None and not config.exists():
         parser.error(f"router config {config} does not exist")
-    from services.bus import run_router
+    from services.bus import run_router, start_zenoh_log  # only main() pulls zenoh in
+
+    if args.log_refusals:
+        start_zenoh_log(ACCESS_CONTROL_LOG)
 
     stop = threading.Event()
     install_stop_signals(stop)
