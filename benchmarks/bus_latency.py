@@ -12,7 +12,8 @@ A last phase measures back-to-back ping-pong (round trip / 2, typed ``JointComma
 and raw), the condition of the ~90 µs reference in ``FACTS.md``: at 200 Hz the threads sleep
 between messages and every message pays the wake-up. Then everything again with one more
 subscriber to the large key that is stopped (SIGSTOP) for the whole run: ``stalled_subscriber``
-gives its figures and their ratio to the run without (target: within 10 %).
+gives its figures and their ratio to the runs without (alternated, medians over ``--stall-repeats``;
+target: within 10 %).
 
   python benchmarks/bus_latency.py [--count 1000] [--json PATH]
 """
@@ -23,6 +24,7 @@ import argparse
 import json
 import os
 import signal
+import statistics
 import struct
 import subprocess
 import sys
@@ -293,6 +295,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--count", type=int, default=1000, help="messages per case, after 50 warm-up ones")
     parser.add_argument("--json", type=Path, default=RESULTS / "bus_latency.json")
+    parser.add_argument(
+        "--stall-repeats", type=int, default=2, help="runs with a stopped camera subscriber, alternated with plain ones"
+    )
     parser.add_argument("--role", choices=["send", "receive", "stalled"], default="send", help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -306,10 +311,25 @@ def main(argv: list[str] | None = None) -> int:
 
     with tempfile.TemporaryDirectory() as tmp, router() as endpoint:
         latencies = run(args.count, endpoint, Path(tmp))
-    with tempfile.TemporaryDirectory() as tmp, router() as endpoint:
-        with_stall = run(args.count, endpoint, Path(tmp), stall=True)
-    stall_stats = {label: percentiles_us(with_stall[label][WARMUP:]) for label in ("small", "large")}
-    stall_lost = {label: args.count + WARMUP - len(with_stall[label]) for label in ("small", "large")}
+    # the stalled-subscriber comparison alternates plain and stalled runs, so both see the same
+    # machine load on average; medians over the repeats of each condition are compared
+    plain_runs, stalled_runs = [latencies], []
+    for i in range(args.stall_repeats):
+        with tempfile.TemporaryDirectory() as tmp, router() as endpoint:
+            stalled_runs.append(run(args.count, endpoint, Path(tmp), stall=True))
+        if i + 1 < args.stall_repeats:
+            with tempfile.TemporaryDirectory() as tmp, router() as endpoint:
+                plain_runs.append(run(args.count, endpoint, Path(tmp)))
+
+    def median_of(runs: list[dict[str, list[int]]], label: str, key: str) -> float:
+        return float(statistics.median(percentiles_us(r[label][WARMUP:])[key] for r in runs))
+
+    stall_stats = {
+        label: {f"{key}_us": median_of(stalled_runs, label, f"{key}_us") for key in ("p50", "p99")}
+        | {f"plain_{key}_us": median_of(plain_runs, label, f"{key}_us") for key in ("p50", "p99")}
+        for label in ("small", "large")
+    }
+    stall_lost = {label: max(args.count + WARMUP - len(r[label]) for r in stalled_runs) for label in ("small", "large")}
     small_size, large_size, ping_size = latencies.pop("_sizes")
     rtt = {label: latencies.pop(f"rtt_{label}") for label in ("typed", "raw")}
     stats = {label: percentiles_us(values[WARMUP:]) for label, values in latencies.items()}
@@ -328,8 +348,9 @@ def main(argv: list[str] | None = None) -> int:
             label: stall_stats[label]
             | {
                 "lost": stall_lost[label],
-                "ratio_p50": round(stall_stats[label]["p50_us"] / stats[label]["p50_us"], 3),
-                "ratio_p99": round(stall_stats[label]["p99_us"] / stats[label]["p99_us"], 3),
+                "ratio_p50": round(stall_stats[label]["p50_us"] / stall_stats[label]["plain_p50_us"], 3),
+                "ratio_p99": round(stall_stats[label]["p99_us"] / stall_stats[label]["plain_p99_us"], 3),
+                "repeats": args.stall_repeats,
             }
             for label in ("small", "large")
         },
