@@ -132,3 +132,11 @@ class PoseInFrame(FoxgloveStamped):
     schema_name = "foxglove.PoseInFrame"
 
     pose: Pose
+
+
+class PosesInFrame(FoxgloveStamped):
+    """``foxglove.PosesInFrame``: several poses expressed in ``frame_id`` (Foxglove draws each)."""
+
+    schema_name = "foxglove.PosesInFrame"
+
+    poses: list[Pose]

@@ -13,7 +13,7 @@ from enum import StrEnum
 
 from schemas.base import Message
 from schemas.bci import Attention, EegChunk, Intent, SsvepScores, StimulusSet
-from schemas.foxglove import CameraCalibration, CompressedImage, FrameTransforms, PoseInFrame, RawImage
+from schemas.foxglove import CameraCalibration, CompressedImage, FrameTransforms, PoseInFrame, PosesInFrame, RawImage
 from schemas.health import ServiceHealth
 from schemas.lockstep import LockstepAck
 from schemas.planner import MotionGoal, MotionStatus, PlannerState
@@ -30,7 +30,7 @@ from schemas.robot import (
     SimState,
     Wrench,
 )
-from schemas.vision import Detections
+from schemas.vision import Detections, MemorisedObjects
 
 DEFAULT_NAMESPACE = "surrogate"
 HEALTH_PREFIX = "health"
@@ -266,6 +266,22 @@ TOPICS: tuple[Topic, ...] = (
     # vision, planning, motion
     Topic("vision/detections", Detections, 15.0, "vision", L, "Objects in the current camera frame."),
     Topic("vision/camera_pose", PoseInFrame, 15.0, "vision", L, "Camera pose in the SLAM map."),
+    Topic(
+        "vision/objects",
+        MemorisedObjects,
+        15.0,
+        "vision",
+        L,
+        "Every object vision has localised, in the map, kept after it leaves the view (for the planner).",
+    ),
+    Topic(
+        "vision/object_poses",
+        PosesInFrame,
+        15.0,
+        "vision",
+        L,
+        "The memorised objects' map poses for Foxglove (same order as vision/objects).",
+    ),
     Topic("planner/state", PlannerState, None, "planner", LL, "Task state machine."),
     Topic(
         "planner/base_velocity",

@@ -21,6 +21,7 @@ from schemas.foxglove import (
     FrameTransform,
     FrameTransforms,
     PoseInFrame,
+    PosesInFrame,
     RawImage,
 )
 from schemas.health import ServiceHealth
@@ -38,7 +39,7 @@ from schemas.robot import (
     SimState,
     Wrench,
 )
-from schemas.vision import Detection, Detections
+from schemas.vision import Detection, Detections, MemorisedObject, MemorisedObjects
 
 REPO = Path(__file__).resolve().parents[1]
 H = Header(stamp_ns=1_500_000_123, frame_id="camera_optical", seq=7)
@@ -118,8 +119,32 @@ SAMPLES: dict[type[Message], Message] = {
         header=H,
         detections=[
             Detection(object_id="can", kind="object", detector="aruco", pose=POSE, confidence=0.9, bbox=[1, 2, 3, 4]),
+            Detection(
+                object_id="user_head",
+                kind="body_part",
+                detector="aruco",
+                pose=POSE,
+                confidence=0.8,
+                covariance=[1e-6 if i % 7 == 0 else 0.0 for i in range(36)],
+                map_pose=POSE,
+            ),
         ],
     ),
+    MemorisedObjects: MemorisedObjects(
+        header=Header(stamp_ns=H.stamp_ns, frame_id="map"),
+        objects=[
+            MemorisedObject(
+                object_id="can",
+                kind="object",
+                pose=POSE,
+                covariance=[1e-6 if i % 7 == 0 else 0.0 for i in range(36)],
+                last_seen=Time.from_ns(H.stamp_ns),
+                sightings=3,
+                in_view=False,
+            )
+        ],
+    ),
+    PosesInFrame: PosesInFrame(**STAMP, poses=[POSE, POSE]),
     PlannerState: PlannerState(header=H, state="grasping", target="can"),
     MotionGoal: MotionGoal(
         header=H,
@@ -293,6 +318,11 @@ FOXGLOVE: dict[type[Message], dict[str, Any]] = {
         ]
     },
     PoseInFrame: {"timestamp": TIME, "frame_id": "string", "pose": {"position": VECTOR3, "orientation": QUATERNION}},
+    PosesInFrame: {
+        "timestamp": TIME,
+        "frame_id": "string",
+        "poses": [{"position": VECTOR3, "orientation": QUATERNION}],
+    },
 }
 FIXED_LENGTHS = {(CameraCalibration, "K"): 9, (CameraCalibration, "R"): 9, (CameraCalibration, "P"): 12}
 
