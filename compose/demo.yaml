@@ -34,6 +34,12 @@ services:
     ready: {timeout_s: 60}
     restart: {policy: on-failure, backoff_initial_s: 0.5, backoff_max_s: 5, max_restarts: 5}
     only_with: [sim]
+  vision:
+    command: [surrogate, vision]
+    depends_on: [router, recorder, sim, camera]
+    ready: {timeout_s: 60}
+    restart: {policy: on-failure, backoff_initial_s: 0.5, backoff_max_s: 5, max_restarts: 5}
+    only_with: [sim]
   ui:
     command: [surrogate, ui, --scenario, "${SCENARIO}", --view-rate-hz, "5"]
     depends_on: [router, recorder, sim]

@@ -3,7 +3,7 @@
 #   surrogate up compose/sim.yaml --duration 10
 # Format: docs/deployment.md.
 name: sim
-description: Zenoh router, MCAP recorder, the MuJoCo simulator and its head camera.
+description: Zenoh router, MCAP recorder, the MuJoCo simulator, its head camera and vision.
 env:
   SURROGATE_LOG: INFO
   MUJOCO_GL: "${MUJOCO_GL:-egl}"
@@ -30,5 +30,11 @@ services:
     description: the RGB-D head camera rendered from sim/state (sim/camera/*)
     command: [surrogate, camera]
     depends_on: [router, recorder, sim]
+    ready: {timeout_s: 60}
+    restart: {policy: on-failure, backoff_initial_s: 0.5, backoff_max_s: 5, max_restarts: 5}
+  vision:
+    description: detections, RGB-D SLAM and the object memory from the head camera (vision/*)
+    command: [surrogate, vision]
+    depends_on: [router, recorder, sim, camera]
     ready: {timeout_s: 60}
     restart: {policy: on-failure, backoff_initial_s: 0.5, backoff_max_s: 5, max_restarts: 5}

@@ -23,6 +23,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     # simulation
     "sim": ("services.sim.main", "the MuJoCo simulator service (and `sim snapshot`)"),
     "camera": ("services.camera.main", "render the RGB-D head camera from the sim's state"),
+    "vision": ("services.vision.main", "detections, RGB-D SLAM and the object memory from the head camera"),
     # BCI
     "eeg": ("services.eeg.main", "synthesise 8-channel EEG from what the user attends"),
     "ssvep": ("services.ssvep.main", "decode SSVEP from EEG into intents"),

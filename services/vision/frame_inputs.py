@@ -1,0 +1,179 @@
+"""From the wire to a usable RGB-D frame: images and calibration decoded and matched by stamp,
+and the camera's odometry pose (``odom → base`` from ``sim/odom``, ``base → optical`` from
+``sim/tf``) at the frame's stamp.
+
+Every function returns the value or the *reason* it cannot (a string), so the service logs the
+reason and skips the frame: a bad frame never raises and never yields a detection.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from schemas.base import Pose
+from schemas.foxglove import CameraCalibration, FrameTransforms, RawImage
+from schemas.robot import Odometry
+from services.sim.camera import Intrinsics
+from services.vision.slam import se3
+
+OPTICAL_FRAME = "head_camera_optical"
+BASE_FRAME = "base"
+
+
+@dataclass(frozen=True)
+class RgbdFrame:
+    """One camera frame: ``rgb`` (H, W, 3) uint8, ``depth`` (H, W) float32 [m] (0: no reading)."""
+
+    stamp_ns: int
+    rgb: np.ndarray
+    depth: np.ndarray
+    intrinsics: Intrinsics
+
+
+def pose_matrix(pose: Pose) -> np.ndarray:
+    """The (4, 4) transform of a wire ``Pose`` (position [m], quaternion ``[x, y, z, w]``)."""
+    q = pose.orientation
+    rotation = se3.quaternion_xyzw_to_rotation(np.array([q.x, q.y, q.z, q.w]))
+    return se3.from_rotation_translation(rotation, np.array(pose.position.to_list()))
+
+
+def intrinsics_from(info: CameraCalibration) -> Intrinsics | str:
+    k = info.K
+    if info.distortion_model not in ("plumb_bob", "") or any(abs(d) > 1e-12 for d in info.D):
+        return f"camera calibration has lens distortion {info.D}; vision expects rectified images (D = 0)"
+    if k[0] <= 0 or k[4] <= 0:
+        return f"camera calibration unusable: fx, fy must be > 0, got {k[0]}, {k[4]}"
+    return Intrinsics(info.width, info.height, k[0], k[4], k[2], k[5])
+
+
+def rgb_from(image: RawImage, intrinsics: Intrinsics) -> np.ndarray | str:
+    if image.encoding != "rgb8":
+        return f"sim/camera/rgb must be rgb8, got {image.encoding}"
+    if (image.width, image.height) != (intrinsics.width, intrinsics.height):
+        return f"rgb image is {image.width}x{image.height} but the calibration is for {intrinsics.width}x{intrinsics.height}"
+    rows = np.frombuffer(image.data, np.uint8).reshape(image.height, image.step)
+    return rows[:, : 3 * image.width].reshape(image.height, image.width, 3)
+
+
+def depth_from(image: RawImage, intrinsics: Intrinsics) -> np.ndarray | str:
+    if (image.width, image.height) != (intrinsics.width, intrinsics.height):
+        return f"depth image is {image.width}x{image.height} but the calibration is for {intrinsics.width}x{intrinsics.height}"
+    if image.encoding == "32FC1":
+        rows = np.frombuffer(image.data, "<f4").reshape(image.height, image.step // 4)
+        depth = rows[:, : image.width].astype(np.float32)
+    elif image.encoding == "16UC1":
+        rows = np.frombuffer(image.data, "<u2").reshape(image.height, image.step // 2)
+        depth = rows[:, : image.width].astype(np.float32) * 1e-3
+    else:
+        return f"sim/camera/depth must be 32FC1 [m] or 16UC1 [mm], got {image.encoding}"
+    if not np.all(np.isfinite(depth)):
+        return "depth image has NaN or infinite values (this camera reports no reading as 0)"
+    if (depth < 0).any():
+        return "depth image has negative values (expected metres, 0 for no reading)"
+    if not (depth > 0).any():
+        return "depth image has no reading at all (every pixel 0)"
+    return depth
+
+
+class FrameMatcher:
+    """Collects ``sim/camera/{rgb,depth,info}`` and yields complete frames in stamp order.
+
+    A frame is complete when all three parts with one stamp have arrived; a part older than the
+    last frame handed out is refused as out of order; incomplete stamps older than a complete one
+    are given up (reported as missing parts)."""
+
+    def __init__(self) -> None:
+        self._parts: dict[int, dict[str, object]] = {}
+        self.last_stamp_ns = -1
+
+    def add(self, part: str, message: RawImage | CameraCalibration) -> str | None:
+        """Store one part (``rgb``, ``depth`` or ``info``); returns a reason if it is refused."""
+        stamp = message.header.stamp_ns
+        if stamp <= self.last_stamp_ns:
+            return (
+                f"{part} frame at {stamp * 1e-9:.3f} s is out of order (already at {self.last_stamp_ns * 1e-9:.3f} s)"
+            )
+        if message.header.frame_id != OPTICAL_FRAME:
+            return f"{part} frame is in {message.header.frame_id!r}, expected {OPTICAL_FRAME!r}"
+        self._parts.setdefault(stamp, {})[part] = message
+        return None
+
+    def complete(self) -> tuple[list[tuple[int, dict[str, object]]], list[str]]:
+        """Complete frames in stamp order, and reasons for the stamps given up."""
+        done = sorted(s for s, parts in self._parts.items() if len(parts) == 3)
+        if not done:
+            return [], []
+        newest = done[-1]
+        frames, reasons = [], []
+        for stamp in sorted(self._parts):
+            if stamp > newest:
+                break
+            parts = self._parts.pop(stamp)
+            if len(parts) == 3:
+                frames.append((stamp, parts))
+            else:
+                missing = sorted({"rgb", "depth", "info"} - set(parts))
+                reasons.append(f"frame at {stamp * 1e-9:.3f} s never completed (missing {', '.join(missing)})")
+        self.last_stamp_ns = newest
+        return frames, reasons
+
+
+def decode_frame(stamp_ns: int, parts: dict[str, object]) -> RgbdFrame | str:
+    info, rgb_msg, depth_msg = parts["info"], parts["rgb"], parts["depth"]
+    assert isinstance(info, CameraCalibration) and isinstance(rgb_msg, RawImage) and isinstance(depth_msg, RawImage)
+    intrinsics = intrinsics_from(info)
+    if isinstance(intrinsics, str):
+        return intrinsics
+    rgb = rgb_from(rgb_msg, intrinsics)
+    if isinstance(rgb, str):
+        return rgb
+    depth = depth_from(depth_msg, intrinsics)
+    if isinstance(depth, str):
+        return depth
+    return RgbdFrame(stamp_ns, rgb, depth, intrinsics)
+
+
+class CameraOdometry:
+    """``odom → head_camera_optical`` at a stamp, from the newest ``sim/odom`` and ``sim/tf`` at
+    or before it (both come at 50 Hz: at most 20 ms older than the frame)."""
+
+    def __init__(self, max_age_ns: int = 50_000_000, keep: int = 64) -> None:
+        self.max_age_ns = max_age_ns
+        self.keep = keep
+        self._odom: list[tuple[int, np.ndarray]] = []
+        self._camera: list[tuple[int, np.ndarray]] = []
+
+    def add_odometry(self, message: Odometry) -> None:
+        self._odom = ([*self._odom, (message.header.stamp_ns, pose_matrix(message.pose))])[-self.keep :]
+
+    def add_transforms(self, message: FrameTransforms) -> None:
+        for t in message.transforms:
+            if t.parent_frame_id == BASE_FRAME and t.child_frame_id == OPTICAL_FRAME:
+                rotation = se3.quaternion_xyzw_to_rotation(np.array(t.rotation.to_list()))
+                pose = se3.from_rotation_translation(rotation, np.array(t.translation.to_list()))
+                self._camera = ([*self._camera, (t.timestamp.to_ns(), pose)])[-self.keep :]
+
+    def at(self, stamp_ns: int) -> np.ndarray | str:
+        odom = _at_or_before(self._odom, stamp_ns, self.max_age_ns)
+        camera = _at_or_before(self._camera, stamp_ns, self.max_age_ns)
+        if odom is None:
+            return f"no sim/odom within {self.max_age_ns * 1e-6:.0f} ms before the frame at {stamp_ns * 1e-9:.3f} s"
+        if camera is None:
+            return (
+                f"no sim/tf base -> {OPTICAL_FRAME} within {self.max_age_ns * 1e-6:.0f} ms "
+                f"before the frame at {stamp_ns * 1e-9:.3f} s"
+            )
+        return odom @ camera
+
+    def base_from_camera(self, stamp_ns: int) -> np.ndarray | None:
+        return _at_or_before(self._camera, stamp_ns, self.max_age_ns)
+
+
+def _at_or_before(items: list[tuple[int, np.ndarray]], stamp_ns: int, max_age_ns: int) -> np.ndarray | None:
+    best = None
+    for stamp, pose in items:
+        if stamp <= stamp_ns and stamp_ns - stamp <= max_age_ns:
+            best = pose
+    return best

@@ -1,0 +1,217 @@
+"""``surrogate vision``: the head camera's frames in, detections, the camera's map pose and the
+memorised objects out.
+
+Subscribes ``sim/camera/{rgb,depth,info}`` (matched by stamp), ``sim/tf`` (``base →
+head_camera_optical`` from the encoders) and ``sim/odom`` (never ``truth/*``). On each tick of
+``ticks(bus, 1/15, stop, participant="vision")`` (a lockstep participant) it processes every
+camera frame completed since the last tick, once, in stamp order:
+
+1. the frame is decoded and checked (:mod:`.frame_inputs`); a frame of the wrong size or
+   encoding, depth with NaN or no reading at all, no usable calibration, a part out of order, or
+   no odometry at its stamp is skipped with a logged reason and gives no detection;
+2. SLAM (:mod:`.slam.tracker`) updates the camera's pose in ``map``;
+3. the detectors (:mod:`.detectors`, ``--detectors``) run; each detection gets its map pose and
+   goes into the object memory (:mod:`.object_memory`);
+4. it publishes ``vision/detections`` (optical frame, with ``map_pose``), ``vision/camera_pose``
+   (``foxglove.PoseInFrame`` in ``map``), ``vision/objects`` (every memorised object, for the
+   planner) and ``vision/object_poses`` (the same poses as ``foxglove.PosesInFrame``).
+
+In lockstep the camera's frame for a tick arrives after that tick, so it is processed on the
+next one (one frame, 67 ms, of latency).
+
+    surrogate vision [--detectors marker] [--no-slam]
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import threading
+import time
+from collections import Counter
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from schemas.base import Pose, Quaternion, Time, Vector3
+from schemas.foxglove import CameraCalibration, FrameTransforms, PoseInFrame, PosesInFrame, RawImage
+from schemas.robot import Odometry
+from schemas.vision import Detection, Detections, MemorisedObject, MemorisedObjects
+from services.bus_api import Bus
+from services.runtime import service_main
+from services.ticks import ticks
+from services.vision.detectors import Detector, build_detectors, detection_covariance
+from services.vision.frame_inputs import (
+    OPTICAL_FRAME,
+    CameraOdometry,
+    FrameMatcher,
+    RgbdFrame,
+    decode_frame,
+    pose_matrix,
+)
+from services.vision.object_memory import ObjectMemory, to_map
+from services.vision.slam import se3
+
+log = logging.getLogger("surrogate.vision")
+MAP_FRAME = "map"
+
+
+class VisionConfig(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    rate_hz: float = Field(default=15.0, gt=0, description="ticks per second of sim time (the camera's rate)")
+    participant: str = Field(default="vision", pattern=r"^[a-z0-9_]+$", description="lockstep participant name")
+    detectors: str = Field(
+        default="marker", description="comma-separated detector names (services/vision/detectors.py)"
+    )
+    slam: bool = Field(
+        default=True, description="RGB-D SLAM; --no-slam: the camera pose from odometry and encoders only"
+    )
+    memory_drift_m_per_sqrt_s: float = Field(
+        default=0.002, ge=0, description="memorised position σ growth while unseen"
+    )
+
+
+def wire_pose(matrix: np.ndarray) -> Pose:
+    x, y, z = (float(v) for v in matrix[:3, 3])
+    qx, qy, qz, qw = (float(v) for v in se3.rotation_to_quaternion_xyzw(matrix[:3, :3]))
+    return Pose(position=Vector3(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))
+
+
+class VisionNode:
+    """The service's state; :meth:`step` once per tick."""
+
+    def __init__(self, bus: Bus, cfg: VisionConfig, detectors: list[tuple[str, Detector]] | None = None) -> None:
+        from services.vision.slam.tracker import RgbdSlam
+
+        self.cfg = cfg
+        names = [n for n in cfg.detectors.split(",") if n]
+        self.detectors = detectors if detectors is not None else build_detectors(names)
+        self.slam = RgbdSlam() if cfg.slam else None
+        self.memory = ObjectMemory(drift_m_per_sqrt_s=cfg.memory_drift_m_per_sqrt_s)
+        self.matcher = FrameMatcher()
+        self.odometry = CameraOdometry()
+        self.subs = {part: bus.subscribe(f"sim/camera/{part}", depth=8) for part in ("rgb", "depth", "info")}
+        self.tf = bus.subscribe("sim/tf", depth=64)
+        self.odom = bus.subscribe("sim/odom", depth=64)
+        self.pub = {
+            name: bus.publisher(f"vision/{name}") for name in ("detections", "camera_pose", "objects", "object_poses")
+        }
+        self.frames = 0
+        self.skipped: Counter[str] = Counter()
+        self.seconds = 0.0
+
+    def step(self) -> int:
+        """Process every frame completed since the last call; returns how many were processed."""
+        for item in self.odom.drain():
+            assert isinstance(item.message, Odometry)
+            self.odometry.add_odometry(item.message)
+        for item in self.tf.drain():
+            assert isinstance(item.message, FrameTransforms)
+            self.odometry.add_transforms(item.message)
+        for part, sub in self.subs.items():
+            for item in sub.drain():
+                assert isinstance(item.message, RawImage | CameraCalibration)
+                reason = self.matcher.add(part, item.message)
+                if reason is not None:
+                    self._skip(reason)
+        frames, reasons = self.matcher.complete()
+        for reason in reasons:
+            self._skip(reason)
+        done = 0
+        for stamp, parts in frames:
+            frame = decode_frame(stamp, parts)
+            if isinstance(frame, str):
+                self._skip(frame)
+                continue
+            started = time.perf_counter()
+            if self.process(frame):
+                done += 1
+            self.seconds += time.perf_counter() - started
+        return done
+
+    def process(self, frame: RgbdFrame) -> bool:
+        odom_from_camera = self.odometry.at(frame.stamp_ns)
+        if isinstance(odom_from_camera, str):
+            self._skip(odom_from_camera)
+            return False
+        if self.slam is not None:
+            estimate = self.slam.update(frame.stamp_ns, frame.depth, frame.intrinsics, odom_from_camera)
+            map_from_camera, camera_covariance = estimate.map_from_camera, estimate.covariance
+        else:
+            map_from_camera, camera_covariance = odom_from_camera, np.zeros((6, 6))
+        detections: list[Detection] = []
+        for name, detector in self.detectors:
+            try:
+                found = detector(frame.rgb, frame.depth, frame.intrinsics)
+            except Exception:  # a detector's bug must not stop the others or the service
+                log.exception("detector %s failed on the frame at %.3f s", name, frame.stamp_ns * 1e-9)
+                continue
+            for detection in found:
+                camera_from_object = pose_matrix(detection.pose)
+                map_pose, map_covariance = to_map(
+                    map_from_camera, camera_covariance, camera_from_object, detection_covariance(detection)
+                )
+                self.memory.observe(detection.object_id, detection.kind, map_pose, map_covariance, frame.stamp_ns)
+                detections.append(detection.model_copy(update={"map_pose": wire_pose(map_pose)}))
+        self.publish(frame.stamp_ns, detections, map_from_camera)
+        self.frames += 1
+        return True
+
+    def publish(self, stamp_ns: int, detections: list[Detection], map_from_camera: np.ndarray) -> None:
+        pub = self.pub["detections"]
+        pub.publish(Detections(header=pub.header(stamp_ns, OPTICAL_FRAME), detections=detections))
+        pub = self.pub["camera_pose"]
+        header = pub.header(stamp_ns, MAP_FRAME)
+        pub.publish(PoseInFrame(**PoseInFrame.stamp_fields(header), pose=wire_pose(map_from_camera)))
+        seen = {d.object_id for d in detections}
+        entries = self.memory.objects(stamp_ns)
+        objects = [
+            MemorisedObject(
+                object_id=e.object_id,
+                kind=e.kind,  # type: ignore[arg-type]
+                pose=wire_pose(e.map_from_object),
+                covariance=[float(v) for v in e.covariance.reshape(-1)],
+                last_seen=Time.from_ns(e.last_seen_ns),
+                sightings=e.sightings,
+                in_view=e.object_id in seen,
+            )
+            for e in entries
+        ]
+        pub = self.pub["objects"]
+        pub.publish(MemorisedObjects(header=pub.header(stamp_ns, MAP_FRAME), objects=objects))
+        pub = self.pub["object_poses"]
+        header = pub.header(stamp_ns, MAP_FRAME)
+        pub.publish(PosesInFrame(**PosesInFrame.stamp_fields(header), poses=[o.pose for o in objects]))
+
+    def _skip(self, reason: str) -> None:
+        kind = reason.split(" at ")[0].split(":")[0]
+        self.skipped[kind] += 1
+        if self.skipped[kind] in (1, 10, 100) or self.skipped[kind] % 1000 == 0:
+            log.warning("vision frame skipped (%d of this kind): %s", self.skipped[kind], reason)
+
+    def close(self) -> None:
+        for sub in (*self.subs.values(), self.tf, self.odom):
+            sub.close()
+
+
+def run(bus: Bus, cfg: VisionConfig, stop: threading.Event) -> None:
+    node = VisionNode(bus, cfg)
+    log.info("vision: detectors %s, SLAM %s", [n for n, _ in node.detectors], "on" if node.slam else "off")
+    try:
+        for _tick in ticks(bus, 1.0 / cfg.rate_hz, stop, participant=cfg.participant):
+            node.step()
+    finally:
+        per_frame = 1000 * node.seconds / node.frames if node.frames else 0.0
+        log.info(
+            "%d frames processed (%.1f ms each), skipped: %s", node.frames, per_frame, dict(node.skipped) or "none"
+        )
+        node.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    return service_main("vision", VisionConfig, run, argv, description=__doc__)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,195 @@
+"""The vision service's node on the in-process bus: frames matched by stamp, detections with
+their map pose, the camera pose, the memory that outlives the view, and bad frames skipped with
+a reason and no detection."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+
+from schemas.base import Time
+from schemas.foxglove import CameraCalibration, FrameTransform, FrameTransforms, RawImage
+from schemas.robot import Odometry
+from schemas.vision import Detections, MemorisedObjects
+from services.memory_bus import MemoryBus
+from services.vision.frame_inputs import pose_matrix
+from services.vision.main import VisionConfig, VisionNode, wire_pose
+from services.vision.slam import se3
+from tests.vision_synthetic import INTRINSICS, marker_pose, render_marker
+
+PERIOD_NS = 66_666_667
+# the camera 1.2 m up, looking along the base's x axis (optical z = base x, optical x = −base y)
+BASE_FROM_CAMERA = se3.from_rotation_translation(
+    np.array([[0, 0, 1.0], [-1, 0, 0], [0, -1, 0]]), np.array([0.1, 0, 1.2])
+)
+ODOM_FROM_BASE = se3.from_rotation_translation(
+    se3.exp(np.array([0, 0, 0, 0, 0, 0.4]))[:3, :3], np.array([0.5, -0.2, 0])
+)
+
+
+class Camera:
+    """Publishes what the sim and the camera would, on a memory bus."""
+
+    def __init__(self, bus: MemoryBus) -> None:
+        self.pub = {name: bus.publisher(name) for name in ("sim/camera/rgb", "sim/camera/depth", "sim/camera/info")}
+        self.tf = bus.publisher("sim/tf")
+        self.odom = bus.publisher("sim/odom")
+
+    def frame(
+        self,
+        stamp: int,
+        rgb: np.ndarray,
+        depth: np.ndarray,
+        depth_encoding: str = "32FC1",
+        rgb_encoding: str = "rgb8",
+        info: bool = True,
+    ) -> None:
+        self.tf.publish(
+            FrameTransforms(
+                header=self.tf.header(stamp),
+                transforms=[
+                    FrameTransform(
+                        timestamp=Time.from_ns(stamp),
+                        parent_frame_id="base",
+                        child_frame_id="head_camera_optical",
+                        translation=wire_pose(BASE_FROM_CAMERA).position,
+                        rotation=wire_pose(BASE_FROM_CAMERA).orientation,
+                    )
+                ],
+            )
+        )
+        self.odom.publish(
+            Odometry(
+                header=self.odom.header(stamp, "odom"), pose=wire_pose(ODOM_FROM_BASE), linear_mps=0, angular_radps=0
+            )
+        )
+        h, w = rgb.shape[:2]
+        channels = 1 if rgb_encoding == "mono8" else 3
+        pixels = rgb[..., 0] if channels == 1 else rgb
+        for key, encoding, data, step in (
+            ("sim/camera/rgb", rgb_encoding, np.ascontiguousarray(pixels).tobytes(), channels * w),
+            ("sim/camera/depth", depth_encoding, np.ascontiguousarray(depth, "<f4").tobytes(), 4 * w),
+        ):
+            pub = self.pub[key]
+            header = pub.header(stamp, "head_camera_optical")
+            pub.publish(
+                RawImage(**RawImage.stamp_fields(header), width=w, height=h, encoding=encoding, step=step, data=data)  # type: ignore[arg-type]
+            )
+        if info:
+            pub = self.pub["sim/camera/info"]
+            header = pub.header(stamp, "head_camera_optical")
+            k = INTRINSICS
+            pub.publish(
+                CameraCalibration(
+                    **CameraCalibration.stamp_fields(header),
+                    width=k.width,
+                    height=k.height,
+                    K=[k.fx, 0, k.cx, 0, k.fy, k.cy, 0, 0, 1],
+                    P=[k.fx, 0, k.cx, 0, 0, k.fy, k.cy, 0, 0, 0, 1, 0],
+                )
+            )
+
+
+@pytest.fixture
+def rig() -> tuple[MemoryBus, Camera, VisionNode, list[Detections], list[MemorisedObjects]]:
+    bus = MemoryBus()
+    detections: list[Detections] = []
+    objects: list[MemorisedObjects] = []
+    bus.subscribe("vision/detections", callback=lambda r: detections.append(r.message))  # type: ignore[arg-type]
+    bus.subscribe("vision/objects", callback=lambda r: objects.append(r.message))  # type: ignore[arg-type]
+    node = VisionNode(bus, VisionConfig())
+    return bus, Camera(bus), node, detections, objects
+
+
+def test_marker_frames_give_detections_with_map_pose_and_a_memory_that_outlives_the_view(rig) -> None:  # type: ignore[no-untyped-def]
+    _bus, camera, node, detections, objects = rig
+    rotation, position = marker_pose(1.0, (10.0, -15.0, 5.0))
+    rgb, depth = render_marker(rotation, position)
+    for i in range(1, 4):
+        camera.frame(i * PERIOD_NS, rgb, depth)
+    assert node.step() == 3
+    assert [d.header.stamp_ns for d in detections] == [PERIOD_NS, 2 * PERIOD_NS, 3 * PERIOD_NS]
+    head = next(d for d in detections[-1].detections if d.object_id == "user_head")
+    assert head.covariance is not None and head.map_pose is not None
+    expected = ODOM_FROM_BASE @ BASE_FROM_CAMERA @ pose_matrix(head.pose)
+    assert np.linalg.norm(pose_matrix(head.map_pose)[:3, 3] - expected[:3, 3]) < 0.005
+    marker = next(d for d in detections[-1].detections if d.object_id == "marker_7")
+    assert np.linalg.norm(pose_matrix(marker.pose)[:3, 3] - position) < 0.005
+    # the marker leaves the view: no detection, the memory keeps it where it was
+    empty_rgb = np.full_like(rgb, 110)
+    for i in range(4, 7):
+        camera.frame(i * PERIOD_NS, empty_rgb, depth)
+    assert node.step() == 3
+    assert detections[-1].detections == []
+    remembered = {o.object_id: o for o in objects[-1].objects}
+    assert set(remembered) == {"marker_7", "user_head"}
+    kept = remembered["user_head"]
+    assert not kept.in_view and kept.last_seen.to_ns() == 3 * PERIOD_NS and kept.sightings == 3
+    assert np.linalg.norm(pose_matrix(kept.pose)[:3, 3] - expected[:3, 3]) < 0.005
+    assert objects[-1].header.frame_id == "map"
+
+
+@pytest.mark.parametrize(
+    ("spoil", "reason"),
+    [
+        ("size", "but the calibration is for 640x480"),
+        ("mono", "must be rgb8, got mono8"),
+        ("nan", "NaN or infinite"),
+        ("zeros", "no reading at all"),
+        ("depth_encoding", "must be 32FC1 [m] or 16UC1 [mm], got rgb8"),
+        ("no_info", "never completed (missing info)"),
+        ("out_of_order", "out of order"),
+    ],
+)
+def test_bad_frames_are_skipped_with_a_reason_and_give_no_detection(rig, caplog, spoil: str, reason: str) -> None:  # type: ignore[no-untyped-def]
+    _bus, camera, node, detections, _ = rig
+    rotation, position = marker_pose(1.0, (0.0, 0.0, 0.0))
+    rgb, depth = render_marker(rotation, position)
+    camera.frame(2 * PERIOD_NS, rgb, depth)
+    node.step()
+    bad = 3 * PERIOD_NS
+    with caplog.at_level(logging.WARNING, logger="surrogate.vision"):
+        if spoil == "size":
+            camera.frame(bad, rgb[:240, :320].copy(), depth[:240, :320].copy())
+        elif spoil == "mono":
+            camera.frame(bad, rgb, depth, rgb_encoding="mono8")
+        elif spoil == "nan":
+            spoilt = depth.copy()
+            spoilt[10:20, 10:20] = np.nan
+            camera.frame(bad, rgb, spoilt)
+        elif spoil == "zeros":
+            camera.frame(bad, rgb, np.zeros_like(depth))
+        elif spoil == "depth_encoding":
+            camera.frame(bad, rgb, depth, depth_encoding="rgb8")  # 4 bytes a pixel is not rgb8's 3: refused or wrong
+        elif spoil == "no_info":
+            camera.frame(bad, rgb, depth, info=False)
+        elif spoil == "out_of_order":
+            camera.frame(PERIOD_NS, rgb, depth)
+        camera.frame(4 * PERIOD_NS, rgb, depth)  # a good frame after it
+        node.step()
+    stamps = [d.header.stamp_ns for d in detections]
+    assert bad not in stamps and PERIOD_NS not in stamps[1:]
+    assert stamps[-1] == 4 * PERIOD_NS and detections[-1].detections  # the service goes on
+    assert any(reason in r.getMessage() for r in caplog.records), [r.getMessage() for r in caplog.records]
+
+
+def test_unknown_detector_names_the_known_ones() -> None:
+    with pytest.raises(ValueError, match=r"unknown detector\(s\) \['can'\]; known: \['marker'\]"):
+        VisionNode(MemoryBus(), VisionConfig(detectors="marker,can"))
+
+
+def test_detections_keep_their_covariance_symmetric_and_in_metres() -> None:
+    bus = MemoryBus()
+    got: list[Detections] = []
+    bus.subscribe("vision/detections", callback=lambda r: got.append(r.message))  # type: ignore[arg-type]
+    node = VisionNode(bus, VisionConfig(slam=False))
+    rotation, position = marker_pose(1.2, (0.0, 20.0, 0.0))
+    Camera(bus).frame(PERIOD_NS, *render_marker(rotation, position))
+    node.step()
+    marker = next(d for d in got[-1].detections if d.object_id == "marker_7")
+    assert marker.covariance is not None
+    cov = np.array(marker.covariance).reshape(6, 6)
+    np.testing.assert_allclose(cov, cov.T)
+    assert 0 < np.sqrt(cov[2, 2]) < 0.01  # depth-refined range: millimetres, not metres
