@@ -7,6 +7,9 @@ Sub-commands:
   by default ``--online-decoder tdca+fbcca`` on subject seeds 1000-1005 (``--online-seeds``),
   pooled. Writes ``bci.json``, ``bci_accuracy.png`` and ``bci_itr.png``.
 
+- ``vision``: markers, SLAM drift, the object memory and false detections against ground truth
+  (:mod:`services.experiments.vision`).
+
 A part of the stack that crashes, or a run that cannot finish, ends the command with a non-zero
 status that names it (the figures gathered so far are still written); a misspelt flag is an error.
 """
@@ -161,6 +164,9 @@ def build_parser() -> argparse.ArgumentParser:
     for part in ("eeg", "ssvep", "user", "ui"):
         online.add_argument(f"--online-{part}-args", help=f"extra flags for surrogate {part}, one string")
     bci.set_defaults(func=cmd_bci, decoders=list(DECODERS))
+    from services.experiments import vision
+
+    vision.add_parser(sub)
     return parser
 
 

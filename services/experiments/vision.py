@@ -1,0 +1,134 @@
+"""``surrogate experiment vision``: the vision figures of issue 11 against the sim's ground truth,
+with the camera's noise model on.
+
+- ``marker.*`` and ``false_detections``: the marker pipeline on seeded views of the HMD marker at
+  0.8-1.3 m and on seeded views of the room without it (:mod:`services.vision.marker_evaluation`,
+  rendered without the bus; every detector of ``surrogate vision`` is the marker one today);
+- ``slam.*`` and ``memory.*``: the closed loop (:mod:`.vision_closed_loop`): sim, camera, vision
+  and the path driver in lockstep on the harness, recorded, scored from the recording;
+- ``can.*`` and ``forearm.*``: ``{"available": false}`` until those detectors are on main.
+
+Writes ``vision.json`` (or ``--json``), ``vision_marker_errors.png`` and ``vision_slam.png``;
+exits 1 naming a part that crashed or a figure that missed its target.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_DIR = REPO / "recordings" / "experiments" / "vision"
+TARGETS = {
+    ("marker", "median_mm"): 5.0,
+    ("marker", "p95_mm"): 5.0,
+    ("marker", "median_deg"): 1.0,
+    ("marker", "p95_deg"): 1.0,
+    ("slam", "drift_pct"): 1.0,
+    ("memory", "error_mm"): 30.0,
+}
+"""Upper bounds from the issue (HMD marker 5 mm and 1°, drift 1 % of the distance, memory 3 cm)."""
+NOT_BUILT = {
+    "can": "the textured-can detector is not on main yet (issue 11, item 3)",
+    "forearm": "the forearm registration is not on main yet (issue 11, item 4)",
+}
+
+
+def add_parser(sub: Any) -> None:
+    p = sub.add_parser("vision", help="markers, SLAM drift, the object memory, false detections vs ground truth")
+    p.add_argument("--json", help="where to write the figures (default OUT/vision.json)")
+    p.add_argument("--out", default=str(DEFAULT_DIR), help=f"report directory (default {DEFAULT_DIR})")
+    p.add_argument("--seed", type=int, default=0, help="seeds the marker views and the camera noise")
+    p.add_argument("--marker-views", type=int, default=200, help="seeded views of the HMD marker")
+    p.add_argument("--empty-views", type=int, default=100, help="seeded views without any object")
+    p.add_argument("--no-closed-loop", action="store_true", help="skip the SLAM and memory run")
+    p.add_argument("--speed-mps", type=float, default=0.15, help="walking speed of the path [m/s]")
+    p.add_argument("--turn-radps", type=float, default=0.3, help="turn rate of the path [rad/s]")
+    p.add_argument("--rtf", type=float, default=0.0, help="the most sim s per wall s (0: as fast as lockstep goes)")
+    p.add_argument("--wall-timeout-s", type=float, default=1800.0)
+    p.add_argument("--rescore", help="score this recording of the closed loop instead of running one")
+    p.add_argument("--no-plots", action="store_true")
+    p.set_defaults(func=cmd_vision)
+
+
+def verdict(report: dict[str, Any]) -> list[str]:
+    """Every figure that missed its target or is missing, in words."""
+    failures = []
+    for (part, key), bound in TARGETS.items():
+        section = report.get(part, {})
+        value = section.get(key) if isinstance(section, dict) else None
+        if value is None:
+            failures.append(
+                f"{part}.{key} missing ({section.get('reason') or section.get('failed') or 'not measured'})"
+            )
+        elif value > bound:
+            failures.append(f"{part}.{key} = {value} exceeds {bound}")
+    if report.get("false_detections", 1) != 0:
+        failures.append(f"false_detections = {report.get('false_detections')} (expected 0)")
+    return failures
+
+
+def cmd_vision(args: argparse.Namespace) -> int:
+    from services.experiments.harness import RunFailed
+    from services.vision.marker_evaluation import MarkerEvaluationConfig, evaluate_markers
+
+    out_dir = Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    json_path = Path(args.json) if args.json else out_dir / "vision.json"
+    report: dict[str, Any] = {name: {"available": False, "reason": why} for name, why in NOT_BUILT.items()}
+    crashed: list[str] = []
+    started = time.monotonic()
+    print(f"marker: {args.marker_views} seeded views at 0.8-1.3 m, {args.empty_views} without objects ...", flush=True)
+    evaluation = evaluate_markers(
+        MarkerEvaluationConfig(views=args.marker_views, empty_views=args.empty_views, seed=args.seed),
+        progress=lambda line: print(f"  {line}", flush=True),
+    )
+    summary = evaluation.summary()
+    report["marker"] = summary["marker"]
+    report["marker_pnp"] = summary["marker_pnp"]
+    report["false_detections"] = summary["false_detections"]
+    report["empty_views"] = summary["empty_views"]
+    print(f"  marker part took {time.monotonic() - started:.0f} s: {report['marker']}", flush=True)
+    closed = None
+    if args.no_closed_loop:
+        for part in ("slam", "memory"):
+            report[part] = {"available": False, "reason": "skipped (--no-closed-loop)"}
+    else:
+        from services.experiments.vision_closed_loop import run_closed_loop, score_recording, walked_m_default
+
+        try:
+            if args.rescore:
+                closed = score_recording(Path(args.rescore), walked_m_default(args))
+            else:
+                print("closed loop: sim + camera + vision + path driver in lockstep ...", flush=True)
+                closed = run_closed_loop(args, out_dir)
+            report.update(closed.figures)
+        except (RunFailed, ValueError) as exc:
+            crashed.append(str(exc))
+            for part in ("slam", "memory"):
+                report[part] = {"available": False, "failed": str(exc)}
+    failures = verdict(report)
+    report["verdict"] = {"passed": not failures and not crashed, "failures": failures, "crashed": crashed}
+    json_path.parent.mkdir(parents=True, exist_ok=True)
+    json_path.write_text(json.dumps(report, indent=1))
+    print(json.dumps({k: v for k, v in report.items() if k != "marker_pnp"}, indent=1))
+    print(f"wrote {json_path}")
+    if not args.no_plots:
+        from services.vision.marker_plot import plot_marker_errors
+
+        paths = [plot_marker_errors(evaluation, out_dir / "vision_marker_errors.png", "HMD marker, noise model on")]
+        if closed is not None:
+            from services.experiments.vision_closed_loop import plot_closed_loop
+
+            paths += plot_closed_loop(closed, out_dir)
+        for path in paths:
+            print(f"wrote {path}")
+    for line in crashed:
+        print(f"surrogate experiment vision: the closed loop failed: {line}", file=sys.stderr)
+    for line in failures:
+        print(f"surrogate experiment vision: {line}", file=sys.stderr)
+    return 0 if not failures and not crashed else 1
