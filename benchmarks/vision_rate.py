@@ -7,13 +7,22 @@
 - ``camera_noise_fps``: the camera noise model alone (still camera; not a vision figure, but the
   camera service pays it on every frame).
 
+- ``slam_fps``: one SLAM update (:class:`services.vision.slam.tracker.RgbdSlam`: Open3D
+  point-to-plane odometry at 320x240 against the keyframe, the filter) on noisy frames along a
+  walked path;
+- ``service_fps``: the whole ``surrogate vision`` beside ``surrogate sim --rtf 1`` and
+  ``surrogate camera`` in real time (no lockstep), on the experiment harness, for
+  ``--service-seconds`` of sim time: the frames vision published per second of sim time, with
+  ``service_frames_fraction`` = vision's frames / the camera's frames (1.0: every camera frame)
+  and ``camera_fps`` (what the camera delivered).
+
 Each figure is frames per wall-clock second; ``*_cpu`` is frames per CPU second of this process,
 less sensitive to other work on the shared cores.
 
-OpenCV is limited to one thread (``cv2.setNumThreads(1)``). Rendering is not timed. The whole
-service's ``service_fps`` is not measured yet (the vision service does not exist yet).
+OpenCV is limited to one thread (``cv2.setNumThreads(1)``; Open3D's own threads are not limited).
+Rendering is not timed in the per-pipeline figures.
 
-    python benchmarks/vision_rate.py [--frames 20] [--repeats 5] [--json PATH]
+    python benchmarks/vision_rate.py [--frames 20] [--repeats 5] [--service-seconds 20] [--json PATH]
 """
 
 from __future__ import annotations
@@ -36,7 +45,67 @@ from services.vision.marker_views import MarkerScene, place_facing_marker, place
 from services.vision.markers import MarkerDetector
 
 DEFAULT_JSON = Path(__file__).resolve().parent / "results" / "vision_rate.json"
-TARGETS = {"marker_fps": 30.0}
+TARGETS = {"marker_fps": 30.0, "service_fps": 15.0}
+
+
+def _slam_frames(count: int) -> tuple[list[object], object]:
+    from services.camera.noise_config import CameraNoiseConfig
+    from tests.slam_path import path_frames, walk
+
+    scene = MarkerScene()
+    try:
+        poses = walk([(0.02 * count, 0.0)], 0.02, 0.04)[:count]
+        return list(path_frames(scene, poses, noise=CameraNoiseConfig())), scene.intrinsics
+    finally:
+        scene.close()
+
+
+def service_rate(sim_seconds: float) -> dict[str, object]:
+    """Sim (real time, planar base), camera and vision on the harness; counts from the recording."""
+    import tempfile
+
+    from services.experiments.harness import RunContext, RunSpec, read_recording, run_stack, service
+
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = RunSpec(
+            name="vision_rate",
+            out_dir=Path(tmp),
+            services={
+                "camera": service("surrogate", "camera"),
+                "vision": service("surrogate", "vision", ready_timeout_s=120.0),
+                "sim": service(
+                    "surrogate",
+                    "sim",
+                    "--base-mode",
+                    "planar",
+                    "--rtf",
+                    "1",
+                    depends_on=("router", "recorder", "camera", "vision"),
+                ),
+            },
+            lockstep=False,
+        )
+
+        def done(ctx: RunContext) -> bool:
+            return ctx.clock.now_s() >= sim_seconds + 2.0
+
+        outcome = run_stack(spec, done)
+        counts = {"sim/camera/rgb": 0, "vision/camera_pose": 0}
+        stamps: dict[str, list[int]] = {k: [] for k in counts}
+        for item in read_recording(outcome.recording, set(counts)):
+            stamp = item.message.header.stamp_ns  # type: ignore[attr-defined]
+            if stamp >= 2e9:  # after the start-up
+                stamps[item.topic].append(stamp)
+        seconds = sim_seconds
+        camera = len(stamps["sim/camera/rgb"])
+        vision = len(set(stamps["vision/camera_pose"]) & set(stamps["sim/camera/rgb"]))
+        return {
+            "service_fps": round(vision / seconds, 2),
+            "camera_fps": round(camera / seconds, 2),
+            "service_frames_fraction": round(vision / camera, 3) if camera else 0.0,
+            "service_real_time_factor": round(outcome.real_time_factor, 3),
+            "service_sim_seconds": seconds,
+        }
 
 
 def _rate(
@@ -55,6 +124,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="timed runs over the frames; medians are reported")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help=f"figures (default {DEFAULT_JSON})")
+    parser.add_argument("--service-seconds", type=float, default=20.0, help="sim seconds of the service run")
+    parser.add_argument("--no-service", action="store_true", help="skip service_fps (no stack)")
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)
     rng = np.random.default_rng(args.seed)
@@ -86,9 +157,21 @@ def main(argv: list[str] | None = None) -> int:
             wall, cpu = _rate(frames, job)
             runs.setdefault(key, []).append(wall)
             runs.setdefault(f"{key}_cpu", []).append(cpu)
+    from services.vision.slam.tracker import RgbdSlam
+
+    slam_frames, slam_intrinsics = _slam_frames(args.frames)
+    for _ in range(args.repeats):
+        slam = RgbdSlam()
+        start, start_cpu = time.perf_counter(), time.process_time()
+        for f in slam_frames:
+            slam.update(f.stamp_ns, f.depth, slam_intrinsics, f.odom_from_camera)  # type: ignore[attr-defined, arg-type]
+        runs.setdefault("slam_fps", []).append(len(slam_frames) / (time.perf_counter() - start))
+        runs.setdefault("slam_fps_cpu", []).append(len(slam_frames) / (time.process_time() - start_cpu))
     medians = {key: round(statistics.median(values), 1) for key, values in runs.items()}
+    service_figures = {} if args.no_service else service_rate(args.service_seconds)
     figures: dict[str, object] = {
         **medians,
+        **service_figures,
         "markers_found": f"{found}/{len(noisy)}",
         "targets": TARGETS,
         "runs": {key: [round(v, 1) for v in values] for key, values in runs.items()},
@@ -98,6 +181,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'figure':<24}{'median':>9}{'target':>9}   runs")
     for key, values in runs.items():
         print(f"{key:<24}{medians[key]:>9}{TARGETS.get(key, '')!s:>9}   {[round(v, 1) for v in values]}")
+    for key, value in service_figures.items():
+        print(f"{key:<24}{value!s:>9}{TARGETS.get(key, '')!s:>9}")
     print(f"markers found in the timed frames: {found}/{len(noisy)}")
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(figures, indent=2) + "\n")

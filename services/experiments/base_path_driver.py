@@ -21,8 +21,8 @@ class DriverConfig(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     moves: str = Field(default="hold 1", description="comma-separated moves: 'hold S', 'walk M', 'turn RAD'")
-    speed_mps: float = Field(default=0.15, gt=0, le=0.5)
-    turn_radps: float = Field(default=0.3, gt=0, le=1.0)
+    speed_mps: float = Field(default=0.1, gt=0, le=0.5, description="walking speed [m/s] (the sim clamps to 0.1)")
+    turn_radps: float = Field(default=0.15, gt=0, le=1.0, description="turn rate [rad/s] (the sim clamps to 0.15)")
     start_s: float = Field(default=0.0, ge=0, description="sim time the path starts at [s]")
     period_s: float = Field(default=0.02, gt=0)
 
