@@ -6,6 +6,8 @@ with the camera's noise model on.
   rendered without the bus; every detector of ``surrogate vision`` is the marker one today);
 - ``slam.*`` and ``memory.*``: the closed loop (:mod:`.vision_closed_loop`): sim, camera, vision
   and the path driver in lockstep on the harness, recorded, scored from the recording;
+- ``slam_corrupted_odometry.*``: SLAM again on that recording's frames with the odometry made
+  3 % long and drifting 0.02 rad/m (:mod:`.vision_odometry_rerun`; the sim's odometry is exact);
 - ``can.*`` and ``forearm.*``: ``{"available": false}`` until those detectors are on main.
 
 Writes ``vision.json`` (or ``--json``), ``vision_marker_errors.png`` and ``vision_slam.png``;
@@ -51,6 +53,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--rtf", type=float, default=0.0, help="the most sim s per wall s (0: as fast as lockstep goes)")
     p.add_argument("--wall-timeout-s", type=float, default=1800.0)
     p.add_argument("--rescore", help="score this recording of the closed loop instead of running one")
+    p.add_argument("--no-rerun", action="store_true", help="skip SLAM re-run with a corrupted odometry")
     p.add_argument("--no-plots", action="store_true")
     p.set_defaults(func=cmd_vision)
 
@@ -107,6 +110,14 @@ def cmd_vision(args: argparse.Namespace) -> int:
                 print("closed loop: sim + camera + vision + path driver in lockstep ...", flush=True)
                 closed = run_closed_loop(args, out_dir)
             report.update(closed.figures)
+            if not args.no_rerun:
+                from services.experiments.vision_odometry_rerun import rerun
+
+                recording = Path(args.rescore or closed.figures["recording"])
+                print(
+                    f"SLAM again on {recording.name} with a corrupted odometry (3 % long, 0.02 rad/m) ...", flush=True
+                )
+                report["slam_corrupted_odometry"] = rerun(recording)
         except (RunFailed, ValueError) as exc:
             crashed.append(str(exc))
             for part in ("slam", "memory"):
