@@ -9,7 +9,7 @@ import logging
 import numpy as np
 import pytest
 
-from schemas.base import Time
+from schemas.base import Header, Time
 from schemas.foxglove import CameraCalibration, FrameTransform, FrameTransforms, RawImage
 from schemas.robot import Odometry
 from schemas.vision import Detections, MemorisedObjects
@@ -193,3 +193,38 @@ def test_detections_keep_their_covariance_symmetric_and_in_metres() -> None:
     cov = np.array(marker.covariance).reshape(6, 6)
     np.testing.assert_allclose(cov, cov.T)
     assert 0 < np.sqrt(cov[2, 2]) < 0.01  # depth-refined range: millimetres, not metres
+
+
+def test_camera_odometry_is_interpolated_to_the_frame_stamp() -> None:
+    from services.vision.frame_inputs import CameraOdometry
+
+    def odometry(stamp: int, x: float, yaw: float) -> Odometry:
+        pose = wire_pose(
+            se3.from_rotation_translation(se3.exp(np.array([0, 0, 0, 0, 0, yaw]))[:3, :3], np.array([x, 0, 0]))
+        )
+        return Odometry(header=Header(stamp_ns=stamp, frame_id="odom"), pose=pose, linear_mps=0, angular_radps=0)
+
+    poses = CameraOdometry()
+    transforms = FrameTransforms(
+        header=Header(stamp_ns=0),
+        transforms=[
+            FrameTransform(
+                timestamp=Time.from_ns(t),
+                parent_frame_id="base",
+                child_frame_id="head_camera_optical",
+                translation=wire_pose(BASE_FROM_CAMERA).position,
+                rotation=wire_pose(BASE_FROM_CAMERA).orientation,
+            )
+            for t in (0, 20_000_000)
+        ],
+    )
+    poses.add_transforms(transforms)
+    poses.add_odometry(odometry(0, 0.0, 0.0))
+    assert isinstance(poses.at(5_000_000), np.ndarray)  # only a sample before: that one
+    poses.add_odometry(odometry(20_000_000, 0.002, 0.004))
+    middle = poses.at(5_000_000)
+    assert isinstance(middle, np.ndarray)
+    base = middle @ se3.inverse(BASE_FROM_CAMERA)
+    np.testing.assert_allclose(se3.log(base)[5], 0.001, atol=1e-9)
+    np.testing.assert_allclose(base[0, 3], 0.0005, atol=1e-6)
+    assert "no sim/odom within 50 ms" in str(poses.at(200_000_000))

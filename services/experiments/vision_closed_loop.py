@@ -3,8 +3,9 @@ along a path of turns and walks, with the sim, camera and vision services in loc
 drift and the object memory scored against the sim's ground truth from the recording.
 
 The robot starts 1.2 m in front of the seated user's HMD marker, looking at it (3 s), then turns
-away and walks a 3 m path of three 1 m legs and three quarter turns (the marker leaves the view
-on the first turn and does not come back), through free floor of the room (``sim/scene.py``).
+away and walks a 3 m path of four legs and four quarter turns (:data:`MOVES`); the marker leaves
+the view on the first turn and comes back only at the end, so the memory is scored after 20 s
+out of view and the re-sighting shows how far the map drifted from the marker.
 """
 
 from __future__ import annotations
@@ -22,8 +23,13 @@ from services.experiments.harness import RunContext, RunSpec, read_recording, ru
 from services.vision.frame_inputs import pose_matrix
 from services.vision.slam import se3
 
-MOVES = [("hold", 3.0), ("turn", -math.pi / 2), ("walk", 1.0), ("turn", -math.pi / 2), ("walk", 1.0)]
-MOVES += [("turn", -math.pi / 2), ("walk", 1.0), ("hold", 1.0)]
+QUARTER = math.pi / 2
+MOVES = [("hold", 3.0), ("turn", -QUARTER), ("walk", 0.4), ("turn", -QUARTER), ("walk", 1.2), ("turn", -QUARTER)]
+MOVES += [("walk", 0.8), ("turn", -QUARTER), ("walk", 0.6), ("hold", 1.0)]
+"""3.0 m of walking and four right quarter turns through the free floor between the desk
+(x ≤ 1.45 m), the seated partner and the round table (x ≥ 3.28 m, y ≤ 0 m) and the user
+(y ≥ 1.74 m): world (2.3, 0.68) → (2.7, 0.68) → (2.7, −0.52) → (1.9, −0.52) → (1.9, 0.08),
+ending turned towards the user again, 1.9 m from the marker."""
 START = (2.3, 0.676, math.pi / 2)
 """Base start ``(x [m], y [m], yaw [rad])`` in the world: 1.2 m from the HMD marker, facing it
 (the marker site at (2.3, 1.93, 1.17), its normal along −y; computed with
@@ -160,23 +166,26 @@ def _memory_figures(
     seen = [(stamp, obj) for stamp, message in memories for obj in message.objects if obj.object_id == MEMORY_OBJECT]
     if not seen:
         return {"available": False, "reason": f"{MEMORY_OBJECT} was never memorised"}
-    last_seen = max(obj.last_seen.to_ns() for _, obj in seen)
-    later = [(stamp, obj) for stamp, obj in seen if stamp - last_seen >= MEMORY_AFTER_S * 1e9]
+    # the first message in which the object has been out of view for MEMORY_AFTER_S
+    later = [(stamp, obj) for stamp, obj in seen if stamp - obj.last_seen.to_ns() >= MEMORY_AFTER_S * 1e9]
     if not later:
-        out_s = (max(s for s, _ in seen) - last_seen) * 1e-9
+        longest = max((stamp - obj.last_seen.to_ns()) * 1e-9 for stamp, obj in seen)
         return {
             "available": False,
-            "reason": f"{MEMORY_OBJECT} out of view for {out_s:.1f} s only (< {MEMORY_AFTER_S} s)",
+            "reason": f"{MEMORY_OBJECT} out of view for {longest:.1f} s at most (< {MEMORY_AFTER_S} s)",
         }
     stamp, obj = later[0]
+    last_seen = obj.last_seen.to_ns()
     position = np.array(obj.pose.position.to_list())
-    final_stamp, final_obj = seen[-1]
+    longest_stamp, longest_obj = max(seen, key=lambda s: s[0] - s[1].last_seen.to_ns())
+    _, final_obj = seen[-1]
     final_position = np.array(final_obj.pose.position.to_list())
     return {
         "error_mm": round(1000 * float(np.linalg.norm(position - truth_map)), 2),
         "after_out_of_view_s": round((stamp - last_seen) * 1e-9, 2),
+        "longest_out_of_view_s": round((longest_stamp - longest_obj.last_seen.to_ns()) * 1e-9, 2),
         "final_error_mm": round(1000 * float(np.linalg.norm(final_position - truth_map)), 2),
-        "final_out_of_view_s": round((final_stamp - last_seen) * 1e-9, 2),
+        "final_in_view": bool(final_obj.in_view),
         "object": MEMORY_OBJECT,
         "sigma_mm": round(1000 * math.sqrt(sum(obj.covariance[i * 7] for i in range(3))), 2),
         "sightings": obj.sightings,

@@ -136,8 +136,10 @@ def decode_frame(stamp_ns: int, parts: dict[str, object]) -> RgbdFrame | str:
 
 
 class CameraOdometry:
-    """``odom → head_camera_optical`` at a stamp, from the newest ``sim/odom`` and ``sim/tf`` at
-    or before it (both come at 50 Hz: at most 20 ms older than the frame)."""
+    """``odom → head_camera_optical`` at a stamp, from ``sim/odom`` and ``sim/tf`` (50 Hz each),
+    each interpolated on SE(3) between the samples either side of the stamp (the newest one at
+    or before it if none after has come yet). Interpolation matters: a 20 ms old sample while the
+    base turns at 0.15 rad/s is 3 mrad off, more than the visual odometry's own error."""
 
     def __init__(self, max_age_ns: int = 50_000_000, keep: int = 64) -> None:
         self.max_age_ns = max_age_ns
@@ -172,8 +174,17 @@ class CameraOdometry:
 
 
 def _at_or_before(items: list[tuple[int, np.ndarray]], stamp_ns: int, max_age_ns: int) -> np.ndarray | None:
-    best = None
+    """The pose at ``stamp_ns``: interpolated between the samples around it, else the newest one
+    before it, if that is at most ``max_age_ns`` older; ``None`` otherwise."""
+    before = after = None
     for stamp, pose in items:
         if stamp <= stamp_ns and stamp_ns - stamp <= max_age_ns:
-            best = pose
-    return best
+            before = (stamp, pose)
+        elif stamp > stamp_ns and after is None and stamp - stamp_ns <= max_age_ns:
+            after = (stamp, pose)
+    if before is None:
+        return None
+    if after is None or before[0] == stamp_ns:
+        return before[1]
+    fraction = (stamp_ns - before[0]) / (after[0] - before[0])
+    return before[1] @ se3.exp(fraction * se3.log(se3.inverse(before[1]) @ after[1]))
