@@ -228,3 +228,15 @@ def test_camera_odometry_is_interpolated_to_the_frame_stamp() -> None:
     np.testing.assert_allclose(se3.log(base)[5], 0.001, atol=1e-9)
     np.testing.assert_allclose(base[0, 3], 0.0005, atol=1e-6)
     assert "no sim/odom within 50 ms" in str(poses.at(200_000_000))
+
+
+def test_a_camera_without_calibration_is_reported_and_nothing_piles_up(rig, caplog) -> None:  # type: ignore[no-untyped-def]
+    _bus, camera, node, detections, _ = rig
+    rgb, depth = render_marker(*marker_pose(1.0, (0.0, 0.0, 0.0)))
+    with caplog.at_level(logging.WARNING, logger="surrogate.vision"):
+        for i in range(1, 13):
+            camera.frame(i * PERIOD_NS, rgb, depth, info=False)
+            node.step()
+    assert detections == []
+    assert len(node.matcher._parts) <= node.matcher.max_pending
+    assert any("never completed (missing info)" in r.getMessage() for r in caplog.records)

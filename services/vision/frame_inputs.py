@@ -82,9 +82,12 @@ class FrameMatcher:
 
     A frame is complete when all three parts with one stamp have arrived; a part older than the
     last frame handed out is refused as out of order; incomplete stamps older than a complete one
-    are given up (reported as missing parts)."""
+    are given up (reported as missing parts), and so are the oldest when more than
+    ``max_pending`` stamps are waiting with nothing complete (no calibration at all, say)."""
 
-    def __init__(self) -> None:
+    def __init__(self, max_pending: int = 8) -> None:
+        self.max_pending = max_pending
+        """Incomplete stamps kept at most (a camera that never sends calibration is reported)."""
         self._parts: dict[int, dict[str, object]] = {}
         self.last_stamp_ns = -1
 
@@ -104,7 +107,12 @@ class FrameMatcher:
         """Complete frames in stamp order, and reasons for the stamps given up."""
         done = sorted(s for s, parts in self._parts.items() if len(parts) == 3)
         if not done:
-            return [], []
+            reasons = []
+            while len(self._parts) > self.max_pending:
+                stamp = min(self._parts)
+                missing = sorted({"rgb", "depth", "info"} - set(self._parts.pop(stamp)))
+                reasons.append(f"frame at {stamp * 1e-9:.3f} s never completed (missing {', '.join(missing)})")
+            return [], reasons
         newest = done[-1]
         frames, reasons = [], []
         for stamp in sorted(self._parts):
