@@ -64,6 +64,7 @@ def service_rate(sim_seconds: float) -> dict[str, object]:
     """Sim (real time, planar base), camera and vision on the harness; counts from the recording."""
     import tempfile
 
+    from schemas.registry import topic
     from services.experiments.harness import RunContext, RunSpec, read_recording, run_stack, service
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -90,15 +91,15 @@ def service_rate(sim_seconds: float) -> dict[str, object]:
             return ctx.clock.now_s() >= sim_seconds + 2.0
 
         outcome = run_stack(spec, done)
-        counts = {"sim/camera/rgb": 0, "vision/camera_pose": 0}
-        stamps: dict[str, list[int]] = {k: [] for k in counts}
-        for item in read_recording(outcome.recording, set(counts)):
+        rgb, pose = topic("sim/camera/rgb").name, topic("vision/camera_pose").name
+        stamps: dict[str, list[int]] = {rgb: [], pose: []}
+        for item in read_recording(outcome.recording, set(stamps)):
             stamp = item.message.header.stamp_ns  # type: ignore[attr-defined]
             if stamp >= 2e9:  # after the start-up
                 stamps[item.topic].append(stamp)
         seconds = sim_seconds
-        camera = len(stamps["sim/camera/rgb"])
-        vision = len(set(stamps["vision/camera_pose"]) & set(stamps["sim/camera/rgb"]))
+        camera = len(stamps[rgb])
+        vision = len(set(stamps[pose]) & set(stamps[rgb]))
         return {
             "service_fps": round(vision / seconds, 2),
             "camera_fps": round(camera / seconds, 2),

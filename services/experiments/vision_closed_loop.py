@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from schemas.registry import topic
 from services.experiments.base_path import segments_for, total_duration_s, walked_m
 from services.experiments.harness import RunContext, RunSpec, read_recording, run_stack, service
 from services.vision.frame_inputs import pose_matrix
@@ -103,20 +104,25 @@ def _interpolated(stamps: np.ndarray, positions: np.ndarray, t: int) -> np.ndarr
     return np.array([np.interp(t, stamps, positions[:, i]) for i in range(3)])
 
 
+TRUTH = topic("truth/{entity}").name
+CAMERA_POSE = topic("vision/camera_pose").name
+MEMORY = topic("vision/objects").name
+"""The topics scored (looked up in the registry, so a misspelt one fails at import)."""
+
+
 def score_recording(path: Path, commanded_m: float) -> ClosedLoopResult:
     """SLAM drift and the memory's error from a recording of the closed loop."""
     truth: dict[str, list[tuple[int, np.ndarray]]] = {"camera": [], "base": [], "marker": []}
     camera_poses: list[tuple[int, np.ndarray]] = []
     memories: list[tuple[int, Any]] = []
-    topics = {"truth/{entity}", "vision/camera_pose", "vision/objects"}
-    for item in read_recording(path, topics):
+    for item in read_recording(path, {TRUTH, CAMERA_POSE, MEMORY}):
         message: Any = item.message
         stamp = message.header.stamp_ns
-        if item.topic == "truth/{entity}" and item.param in truth:
+        if item.topic == TRUTH and item.param in truth:
             truth[str(item.param)].append((stamp, pose_matrix(message.pose)))
-        elif item.topic == "vision/camera_pose":
+        elif item.topic == CAMERA_POSE:
             camera_poses.append((stamp, pose_matrix(message.pose)))
-        elif item.topic == "vision/objects":
+        elif item.topic == MEMORY:
             memories.append((stamp, message))
     if not camera_poses or not truth["base"] or not truth["camera"]:
         raise ValueError(

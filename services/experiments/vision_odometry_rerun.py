@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from schemas.foxglove import CameraCalibration, FrameTransforms, RawImage
+from schemas.registry import topic
 from schemas.robot import Odometry
 from services.experiments.harness import read_recording
 from services.vision.frame_inputs import CameraOdometry, depth_from, intrinsics_from, pose_matrix
@@ -58,6 +59,14 @@ def corrupt_odometry(messages: list[Odometry], scale: float, yaw_bias_rad_per_m:
     return out
 
 
+ODOM = topic("sim/odom").name
+TF = topic("sim/tf").name
+DEPTH = topic("sim/camera/depth").name
+INFO = topic("sim/camera/info").name
+TRUTH = topic("truth/{entity}").name
+"""The topics read back (looked up in the registry, so a misspelt one fails at import)."""
+
+
 def rerun(path: Path, scale: float = 1.03, yaw_bias_rad_per_m: float = 0.02) -> dict[str, Any]:
     """Drift [%] of SLAM and of the corrupted odometry alone over the recorded path."""
     odometry: list[Odometry] = []
@@ -66,16 +75,15 @@ def rerun(path: Path, scale: float = 1.03, yaw_bias_rad_per_m: float = 0.02) -> 
     info: dict[int, CameraCalibration] = {}
     truth_camera: list[tuple[int, np.ndarray]] = []
     truth_base: list[tuple[int, np.ndarray]] = []
-    topics = {"sim/odom", "sim/tf", "sim/camera/depth", "sim/camera/info", "truth/{entity}"}
-    for item in read_recording(path, topics):
+    for item in read_recording(path, {ODOM, TF, DEPTH, INFO, TRUTH}):
         m: Any = item.message
-        if item.topic == "sim/odom":
+        if item.topic == ODOM:
             odometry.append(m)
-        elif item.topic == "sim/tf":
+        elif item.topic == TF:
             transforms.append(m)
-        elif item.topic == "sim/camera/depth":
+        elif item.topic == DEPTH:
             depth[m.header.stamp_ns] = m
-        elif item.topic == "sim/camera/info":
+        elif item.topic == INFO:
             info[m.header.stamp_ns] = m
         elif item.param == "camera":
             truth_camera.append((m.header.stamp_ns, pose_matrix(m.pose)))
