@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from services.camera.noise_config import CameraNoiseConfig
@@ -26,12 +27,16 @@ def projector_shadow(depth_m: np.ndarray, focal_px: float, baseline_m: float) ->
     if baseline_m <= 0:
         return np.zeros(depth_m.shape, bool)
     valid = depth_m > 0
-    columns = np.arange(width, dtype=np.float64)[None, :]
-    projector_u = np.where(valid, columns - focal_px * baseline_m / np.where(valid, depth_m, 1.0), np.inf)
-    min_from_right = np.minimum.accumulate(projector_u[:, ::-1], axis=1)[:, ::-1]
-    right_of = np.full_like(projector_u, np.inf)
-    right_of[:, :-1] = min_from_right[:, 1:]
-    return valid & (projector_u > right_of + 0.5)
+    disparity_px = np.divide(focal_px * baseline_m, depth_m, out=np.zeros(depth_m.shape, depth_m.dtype), where=valid)
+    # transposed to (W, H), so that the running minimum along a row is one vectorised pass per column
+    projector_u = np.ascontiguousarray(disparity_px.T, dtype=np.float64)
+    np.subtract(np.arange(width, dtype=np.float64)[:, None], projector_u, out=projector_u)
+    projector_u[~valid.T] = np.inf
+    right_of = np.empty_like(projector_u)  # right_of[u] = min of projector_u over the columns right of u
+    right_of[-1] = np.inf
+    np.minimum.accumulate(projector_u[:0:-1], axis=0, out=right_of[-2::-1])
+    right_of += 0.5
+    return valid & (projector_u > right_of).T
 
 
 def depth_edges(depth_m: np.ndarray, jump_m: float) -> np.ndarray:
@@ -48,21 +53,30 @@ def depth_edges(depth_m: np.ndarray, jump_m: float) -> np.ndarray:
 
 
 def luminance(rgb: np.ndarray) -> np.ndarray:
-    """Relative luminance (H, W) in [0, 1] of ``rgb`` (H, W, 3) uint8 (Rec. 601 weights)."""
-    weights = np.array([0.299, 0.587, 0.114], np.float32) / np.float32(255.0)
-    return rgb.astype(np.float32) @ weights
+    """Relative luminance (H, W) float32 in [0, 1] of ``rgb`` (H, W, 3) uint8 (Rec. 601 weights)."""
+    weights = np.array([[0.299, 0.587, 0.114]], np.float32) / np.float32(255.0)
+    return cv2.transform(rgb.astype(np.float32), weights)
 
 
 def dropout_probability(
     luminance_01: np.ndarray, incidence_rad: np.ndarray, edge: np.ndarray, config: CameraNoiseConfig
 ) -> np.ndarray:
-    """Chance (H, W) in [0, 1] that a pixel has no reading, from its luminance (H, W) [0-1],
-    incidence angle (H, W) [rad] and depth-edge flag (H, W): the three causes independent."""
-    dark = config.dark_dropout_probability * np.clip(1.0 - luminance_01 / max(config.dark_luminance, 1e-6), 0.0, 1.0)
+    """Chance (H, W) float32 in [0, 1] that a pixel has no reading, from its luminance (H, W)
+    [0-1], incidence angle (H, W) [rad] and depth-edge flag (H, W): the three causes independent."""
+    # P(reading) = (1 − dark)·(1 − grazing)·(1 − edge); each factor in place, float32
+    kept = luminance_01 * np.float32(-1.0 / max(config.dark_luminance, 1e-6))
+    kept += np.float32(1.0)
+    np.clip(kept, 0.0, 1.0, out=kept)
+    kept *= np.float32(-config.dark_dropout_probability)
+    kept += np.float32(1.0)  # 1 − dark
     start, end = np.deg2rad(config.grazing_start_deg), np.deg2rad(config.grazing_end_deg)
-    grazing = np.clip((incidence_rad - start) / (end - start), 0.0, 1.0)
-    edges = np.where(edge, config.edge_dropout_probability, 0.0)
-    return 1.0 - (1.0 - dark) * (1.0 - grazing) * (1.0 - edges)
+    grazing = incidence_rad - np.float32(start)
+    grazing *= np.float32(1.0 / (end - start))
+    np.clip(grazing, 0.0, 1.0, out=grazing)
+    np.subtract(np.float32(1.0), grazing, out=grazing)
+    kept *= grazing
+    kept[edge] *= np.float32(1.0 - config.edge_dropout_probability)
+    return np.subtract(np.float32(1.0), kept, out=kept)
 
 
 def out_of_range(depth_m: np.ndarray, config: CameraNoiseConfig) -> np.ndarray:

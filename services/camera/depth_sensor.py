@@ -10,6 +10,8 @@ lateral error of the depth pixel's position, both included here.
 
 from __future__ import annotations
 
+import functools
+
 import cv2
 import numpy as np
 
@@ -21,9 +23,21 @@ def axial_noise_std_m(depth_m: np.ndarray, incidence_rad: np.ndarray, config: Ca
     and incidence angle ``incidence_rad`` (H, W) [rad, 0 = head-on]:
     ``k·Z²·σ_d + (σ_θ/√Z)·θ²/(π/2 − θ)²``."""
     depth = np.maximum(depth_m, 1e-6)
-    theta = np.minimum(incidence_rad, np.deg2rad(config.grazing_end_deg))
-    angle_term = config.incidence_noise_m / np.sqrt(depth) * theta**2 / np.maximum(np.pi / 2 - theta, 1e-3) ** 2
-    return config.disparity_per_inverse_depth * depth**2 * config.disparity_noise_units + angle_term
+    k = config.disparity_per_inverse_depth
+    return k * depth**2 * config.disparity_noise_units + _angle_term_m(depth, incidence_rad, config)
+
+
+def _angle_term_m(depth_m: np.ndarray, incidence_rad: np.ndarray, config: CameraNoiseConfig) -> np.ndarray:
+    """Nguyen et al.'s incidence term ``(σ_θ/√Z)·θ²/(π/2 − θ)²`` (H, W) [m], float32 for float32
+    inputs (``depth_m`` > 0)."""
+    theta = np.minimum(incidence_rad, float(np.deg2rad(config.grazing_end_deg)))
+    to_grazing = np.subtract(float(np.pi / 2), theta)
+    np.maximum(to_grazing, 1e-3, out=to_grazing)
+    np.divide(theta, to_grazing, out=theta)
+    np.multiply(theta, theta, out=theta)
+    theta *= config.incidence_noise_m
+    theta /= np.sqrt(depth_m)
+    return theta
 
 
 def measured_std_m(depth_m: float, config: CameraNoiseConfig) -> float:
@@ -33,44 +47,82 @@ def measured_std_m(depth_m: float, config: CameraNoiseConfig) -> float:
     return float(config.disparity_per_inverse_depth * depth_m**2 * np.sqrt(units_sq))
 
 
-def measure_depth(
-    depth_m: np.ndarray, incidence_rad: np.ndarray, config: CameraNoiseConfig, rng: np.random.Generator
-) -> np.ndarray:
-    """What the sensor reports (H, W) [m, float32] for the true z-depth ``depth_m`` (H, W) [m]
-    (0 = no reading stays 0): disparity plus Gaussian noise, rounded to whole units if
-    ``config.quantise_depth``, back to depth."""
-    valid = depth_m > 0
-    k = config.disparity_per_inverse_depth
-    safe = np.where(valid, depth_m, 1.0)
-    sigma_units = axial_noise_std_m(safe, incidence_rad, config) / (k * safe**2)
-    disparity = 1.0 / (k * safe) + sigma_units * rng.standard_normal(depth_m.shape, dtype=np.float32)
-    if config.quantise_depth:
-        disparity = np.round(disparity)
-    disparity = np.maximum(disparity, 1.0)
-    return np.where(valid, 1.0 / (k * disparity), 0.0).astype(np.float32)
-
-
-def sensor_sampling_maps(
-    shape: tuple[int, int], config: CameraNoiseConfig, rng: np.random.Generator
+def disparity_statistics(
+    depth_m: np.ndarray, incidence_rad: np.ndarray, config: CameraNoiseConfig
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``cv2.remap`` maps (H, W) each [px, float32]: where each depth pixel samples the scene.
+    """The true disparity ``1/(k·Z)`` and the σ of its measurement, each (H, W) float32
+    [disparity units], of a surface at z-depth ``depth_m`` (H, W) [m] seen at ``incidence_rad``
+    (H, W) [rad]: σ = :func:`axial_noise_std_m` / (k·Z²). Pixels without depth (0) get the
+    values of a head-on surface at 1 m (their reading is dropped anyway)."""
+    k = config.disparity_per_inverse_depth
+    safe = np.where(depth_m > 0, depth_m, np.float32(1.0)).astype(np.float32, copy=False)
+    inverse_depth = np.reciprocal(safe)
+    std_units = _angle_term_m(safe, incidence_rad.astype(np.float32, copy=False), config)
+    std_units *= inverse_depth
+    std_units *= inverse_depth
+    std_units *= 1.0 / k
+    std_units += config.disparity_noise_units
+    inverse_depth *= 1.0 / k
+    return inverse_depth, std_units
 
-    The colour-depth misregistration shifts every sample by ``config.depth_shift_px``; the
-    lateral noise jitters each by ``N(0, lateral_noise_px²)`` per axis (Nguyen et al. 2012).
-    """
-    height, width = shape
-    dx, dy = config.depth_shift_px
-    map_u = np.broadcast_to(np.arange(width, dtype=np.float32)[None, :] - np.float32(dx), shape).copy()
-    map_v = np.broadcast_to(np.arange(height, dtype=np.float32)[:, None] - np.float32(dy), shape).copy()
-    if config.lateral_noise_px > 0:
-        map_u += np.float32(config.lateral_noise_px) * rng.standard_normal(shape, dtype=np.float32)
-        map_v += np.float32(config.lateral_noise_px) * rng.standard_normal(shape, dtype=np.float32)
+
+def depth_from_disparity(
+    disparity_units: np.ndarray, std_units: np.ndarray, standard_normal: np.ndarray, config: CameraNoiseConfig
+) -> np.ndarray:
+    """What the sensor reports (H, W) float32 [m] for the true disparities ``disparity_units``
+    (H, W) measured with noise ``std_units`` (H, W) [units]: ``d + σ·n`` for the standard
+    normal draws ``standard_normal`` (H, W) float32 (overwritten: it becomes the result), rounded
+    to whole units if ``config.quantise_depth``, at least one unit, and back to ``Z = 1/(k·d)``."""
+    measured = np.multiply(standard_normal, std_units, out=standard_normal)
+    measured += disparity_units
+    if config.quantise_depth:
+        np.rint(measured, out=measured)
+    np.maximum(measured, 1.0, out=measured)
+    measured *= config.disparity_per_inverse_depth
+    return np.reciprocal(measured, out=measured)
+
+
+@functools.lru_cache(maxsize=8)
+def _shifted_grids(height: int, width: int, dx: float, dy: float) -> tuple[np.ndarray, np.ndarray]:
+    """Each depth pixel's sampling position before the jitter, ``(u − dx, v − dy)`` (H, W) float32
+    each [px]; read-only (shared between frames)."""
+    map_u = np.broadcast_to(np.arange(width, dtype=np.float32)[None, :] - np.float32(dx), (height, width)).copy()
+    map_v = np.broadcast_to(np.arange(height, dtype=np.float32)[:, None] - np.float32(dy), (height, width)).copy()
+    for grid in (map_u, map_v):
+        grid.flags.writeable = False
     return map_u, map_v
 
 
-def resample(image: np.ndarray, maps: tuple[np.ndarray, np.ndarray], fill: float = 0.0) -> np.ndarray:
-    """``image`` (H, W) sampled at ``maps`` with the nearest pixel (a depth pixel takes one
-    surface's value, never a blend of two); outside the image: ``fill``."""
+def sensor_sampling_map(
+    shape: tuple[int, int], config: CameraNoiseConfig, standard_normal_uv: np.ndarray | None
+) -> np.ndarray:
+    """The nearest-pixel ``cv2.remap`` map (H, W, 2) int16 [px]: the scene pixel ``(u, v)`` each
+    depth pixel takes its reading from.
+
+    The colour-depth misregistration shifts every sample by ``config.depth_shift_px``; the
+    lateral noise jitters each by ``N(0, lateral_noise_px²)`` per axis (Nguyen et al. 2012), from
+    ``standard_normal_uv`` (2, H, W) float32 standard normal draws (overwritten; ``None`` when
+    ``lateral_noise_px`` is 0). The position is rounded to the nearest pixel (``cv2.remap``'s own
+    rounding of float maps under ``INTER_NEAREST``).
+    """
+    height, width = shape
+    grid_u, grid_v = _shifted_grids(height, width, *(float(c) for c in config.depth_shift_px))
+    if config.lateral_noise_px > 0:
+        if standard_normal_uv is None or standard_normal_uv.shape != (2, height, width):
+            got = None if standard_normal_uv is None else standard_normal_uv.shape
+            raise ValueError(f"standard_normal_uv must be (2, {height}, {width}) draws, got {got}")
+        jittered = np.multiply(standard_normal_uv, np.float32(config.lateral_noise_px), out=standard_normal_uv)
+        grid_u = np.add(jittered[0], grid_u, out=jittered[0])
+        grid_v = np.add(jittered[1], grid_v, out=jittered[1])
+    sampling_map, _ = cv2.convertMaps(grid_u, grid_v, cv2.CV_16SC2, nninterpolation=True)
+    return sampling_map
+
+
+def resample(image: np.ndarray, sampling_map: np.ndarray, fill: float | tuple[float, ...] = 0.0) -> np.ndarray:
+    """``image`` (H, W) or (H, W, C ≤ 4) sampled at ``sampling_map`` (H, W, 2) int16 (from
+    :func:`sensor_sampling_map`): a depth pixel takes one surface's values, never a blend of two;
+    outside the image: ``fill`` (one value, or one per channel)."""
+    border = fill if isinstance(fill, tuple) else (fill,) * 4
     return cv2.remap(
-        image, maps[0], maps[1], interpolation=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=fill
+        image, sampling_map, None, interpolation=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=border
     )

@@ -20,23 +20,36 @@ import math
 import cv2
 import numpy as np
 
-from services.camera.surface import pixel_rays
+from services.camera.surface import pixel_grid, pixel_rays
 
 
 def image_motion_px_per_s(
     depth_m: np.ndarray, camera_matrix: np.ndarray, linear_mps: np.ndarray, angular_radps: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Image velocity ``(u̇, v̇)`` each (H, W) [px/s] of the static scene seen in ``depth_m`` (H, W)
-    [m] for camera velocities ``linear_mps`` (3,) [m/s] and ``angular_radps`` (3,) [rad/s] in the
-    optical frame; pixels without depth move with the rotation only (a point at infinity)."""
+    """Image velocity ``(u̇, v̇)`` each (H, W) float32 [px/s] of the static scene seen in
+    ``depth_m`` (H, W) [m] for camera velocities ``linear_mps`` (3,) [m/s] and ``angular_radps``
+    (3,) [rad/s] in the optical frame; pixels without depth move with the rotation only (a point
+    at infinity)."""
     height, width = depth_m.shape
-    x, y = pixel_rays(camera_matrix, height, width)
+    x_grid, y_grid = pixel_rays(camera_matrix, height, width)
+    x, y = x_grid[:1, :], y_grid[:, :1]  # (1, W) and (H, 1): the interaction matrix is separable
     vx, vy, vz = (float(c) for c in linear_mps)
     wx, wy, wz = (float(c) for c in angular_radps)
-    inverse_depth = np.where(depth_m > 0, 1.0 / np.where(depth_m > 0, depth_m, 1.0), 0.0)
-    x_dot = -vx * inverse_depth + x * vz * inverse_depth + x * y * wx - (1 + x * x) * wy + y * wz
-    y_dot = -vy * inverse_depth + y * vz * inverse_depth + (1 + y * y) * wx - x * y * wy - x * wz
-    return (camera_matrix[0, 0] * x_dot).astype(np.float32), (camera_matrix[1, 1] * y_dot).astype(np.float32)
+    # the rotation's part: x·y·ω_x − (1 + x²)·ω_y + y·ω_z and (1 + y²)·ω_x − x·y·ω_y − x·ω_z
+    x_dot = np.multiply(x * np.float32(wx), y)
+    x_dot += -(1 + x * x) * np.float32(wy)
+    x_dot += y * np.float32(wz)
+    y_dot = np.multiply(x * np.float32(-wy), y)
+    y_dot += (1 + y * y) * np.float32(wx)
+    y_dot -= x * np.float32(wz)
+    if vx or vy or vz:  # the translation's part: (−v_x + x·v_z)/Z and (−v_y + y·v_z)/Z
+        valid = depth_m > 0
+        inverse_depth = np.divide(np.float32(1.0), depth_m, out=np.zeros(depth_m.shape, np.float32), where=valid)
+        x_dot += inverse_depth * (x * np.float32(vz) - np.float32(vx))
+        y_dot += inverse_depth * (y * np.float32(vz) - np.float32(vy))
+    x_dot *= np.float32(camera_matrix[0, 0])
+    y_dot *= np.float32(camera_matrix[1, 1])
+    return x_dot, y_dot
 
 
 def motion_blur(
@@ -49,27 +62,33 @@ def motion_blur(
     max_samples: int = 16,
 ) -> np.ndarray:
     """``rgb`` (H, W, 3) uint8 blurred along the image motion over ``exposure_s`` [s]; float32 in
-    [0, 255]. One sample per pixel of the longest streak, at most ``max_samples``; no motion or
-    no exposure returns the image unchanged (as float32)."""
-    image = rgb.astype(np.float32)
+    [0, 255]. One sample per pixel of the longest streak, at most ``max_samples``. No motion, no
+    exposure or a longest streak under a quarter pixel returns ``rgb`` itself (uint8, not a copy:
+    there is nothing to blur)."""
     if exposure_s <= 0 or not (np.any(linear_mps) or np.any(angular_radps)):
-        return image
+        return rgb
     u_dot, v_dot = image_motion_px_per_s(depth_m, camera_matrix, linear_mps, angular_radps)
-    streak_px = float(np.max(np.hypot(u_dot, v_dot))) * exposure_s
+    streak_px = cv2.minMaxLoc(cv2.magnitude(u_dot, v_dot))[1] * exposure_s  # the longest streak [px]
     if streak_px < 0.25:
-        return image
+        return rgb
     n_samples = min(max_samples, max(2, math.ceil(streak_px) + 1))
     height, width = depth_m.shape
-    columns = np.broadcast_to(np.arange(width, dtype=np.float32)[None, :], (height, width))
-    rows = np.broadcast_to(np.arange(height, dtype=np.float32)[:, None], (height, width))
+    columns, rows = pixel_grid(height, width)
+    # warped as four channels: OpenCV's bilinear remap of float32 RGBA is vectorised and twice as
+    # fast as RGB, with the same values per channel
+    image = cv2.cvtColor(rgb, cv2.COLOR_RGB2RGBA).astype(np.float32)
     accumulated = np.zeros_like(image)
+    sample = np.empty_like(image)
+    map_u, map_v = np.empty_like(u_dot), np.empty_like(v_dot)
     for fraction in np.linspace(-0.5, 0.5, n_samples):
         dt = np.float32(fraction * exposure_s)
-        accumulated += cv2.remap(
-            image,
-            columns - u_dot * dt,
-            rows - v_dot * dt,
-            interpolation=cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_REPLICATE,
-        )
-    return accumulated / np.float32(n_samples)
+        if dt == 0:  # the sample at mid-exposure is the image itself (the identity warp is exact)
+            accumulated += image
+            continue
+        np.subtract(columns, np.multiply(u_dot, dt, out=map_u), out=map_u)
+        np.subtract(rows, np.multiply(v_dot, dt, out=map_v), out=map_v)
+        cv2.remap(image, map_u, map_v, dst=sample, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        accumulated += sample
+    blurred = cv2.cvtColor(accumulated, cv2.COLOR_RGBA2RGB)
+    blurred /= np.float32(n_samples)
+    return blurred

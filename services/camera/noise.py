@@ -20,8 +20,10 @@ same noise, whatever came before. ``config.enabled = False`` returns copies of t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from services.camera.colour_noise import add_colour_noise
@@ -32,7 +34,7 @@ from services.camera.depth_dropout import (
     out_of_range,
     projector_shadow,
 )
-from services.camera.depth_sensor import measure_depth, resample, sensor_sampling_maps
+from services.camera.depth_sensor import depth_from_disparity, disparity_statistics, resample, sensor_sampling_map
 from services.camera.motion_blur import motion_blur
 from services.camera.noise_config import CameraNoiseConfig
 from services.camera.surface import incidence_angles
@@ -56,6 +58,33 @@ def frame_rng(seed: int, stamp_ns: int) -> np.random.Generator:
     if stamp_ns < 0 or seed < 0:
         raise CameraNoiseError(f"seed ({seed}) and stamp_ns ({stamp_ns}) must be non-negative integers")
     return np.random.default_rng(np.random.SeedSequence([int(seed), int(stamp_ns)]))
+
+
+def standard_normal_float32(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    """Standard normal draws of ``shape``, float32, by the Box-Muller transform of ``rng``'s
+    float32 uniforms (about 3x faster than ``rng.standard_normal(dtype=np.float32)``, whose
+    ziggurat draws one value per call of its inner loop).
+
+    Pairs ``(u1, u2)`` of uniforms on (0, 1] × [0, 1) give ``√(−2 ln u1)·cos(2π u2)`` and
+    ``√(−2 ln u1)·sin(2π u2)``, two independent standard normals. The uniforms' 24-bit
+    resolution bounds the radius, so the largest draw is 5.77 (a normal exceeds it with
+    probability 8e-9). Deterministic for a given generator state.
+    """
+    count = math.prod(shape)
+    half = (count + 1) // 2
+    uniform = rng.random(2 * half, dtype=np.float32)
+    radius, angle = uniform[:half], uniform[half:]
+    np.subtract(np.float32(1.0), radius, out=radius)  # (0, 1]: log stays finite
+    np.log(radius, out=radius)
+    radius *= np.float32(-2.0)
+    np.sqrt(radius, out=radius)
+    angle *= np.float32(2.0 * np.pi)
+    draws = np.empty(2 * half, np.float32)
+    np.cos(angle, out=draws[:half])
+    np.sin(angle, out=draws[half:])
+    draws[:half] *= radius
+    draws[half:] *= radius
+    return draws[:count].reshape(shape)
 
 
 def check_rgbd(rgb: np.ndarray, depth: np.ndarray, camera_matrix: np.ndarray | None) -> None:
@@ -97,25 +126,28 @@ def apply_camera_noise(
     k = np.asarray(camera_matrix, dtype=float)
     rng = frame_rng(cfg.seed, stamp_ns)
     moving = motion or CameraMotion()
+    # the frame's random draws, always in this order: colour, lateral jitter, disparity, dropout
     blurred = motion_blur(
         rgb, true_depth, k, moving.linear_mps, moving.angular_radps, cfg.exposure_s, cfg.max_blur_samples
     )
-    noisy_rgb = add_colour_noise(blurred, cfg.shot_noise_dn, cfg.read_noise_dn, rng)
+    noisy_rgb = add_colour_noise(blurred, cfg.shot_noise_dn, cfg.read_noise_dn, standard_normal_float32(rng, rgb.shape))
 
+    # everything a depth pixel's reading depends on, per scene point (before the sampling)
     incidence = incidence_angles(true_depth, k)
-    shadow = projector_shadow(true_depth, float(k[0, 0]), cfg.projector_baseline_m)
     edges = depth_edges(true_depth, cfg.edge_jump_m)
     incidence[edges] = 0.0  # no normal across a depth jump: the edge model decides these pixels
-    maps = sensor_sampling_maps(true_depth.shape, cfg, rng)
-    sampled_depth = resample(true_depth, maps)
-    sampled_incidence = resample(incidence, maps, fill=float(np.pi / 2))
-    sampled_luminance = resample(luminance(rgb), maps)
-    sampled_shadow = resample(shadow.astype(np.uint8), maps) > 0
-    sampled_edges = resample(edges.astype(np.uint8), maps) > 0
+    p_missing = dropout_probability(luminance(rgb), incidence, edges, cfg)
+    p_missing[projector_shadow(true_depth, float(k[0, 0]), cfg.projector_baseline_m)] = 1.0
+    p_missing[out_of_range(true_depth, cfg)] = 1.0  # includes the pixels without depth (0)
+    disparity_units, std_units = disparity_statistics(true_depth, incidence, cfg)
+    scene = cv2.merge([disparity_units, std_units, p_missing])
 
-    measured = measure_depth(sampled_depth, sampled_incidence, cfg, rng)
-    p_missing = dropout_probability(sampled_luminance, sampled_incidence, sampled_edges, cfg)
-    missing = (rng.random(measured.shape, dtype=np.float32) < p_missing) | sampled_shadow
-    missing |= out_of_range(sampled_depth, cfg)
+    # each depth pixel reads one scene point (shifted, jittered; outside the image: nothing)
+    jitter = standard_normal_float32(rng, (2, *true_depth.shape)) if cfg.lateral_noise_px > 0 else None
+    sampled = resample(scene, sensor_sampling_map(true_depth.shape, cfg, jitter), fill=(1.0, 0.0, 1.0))
+    measured = depth_from_disparity(
+        sampled[..., 0], sampled[..., 1], standard_normal_float32(rng, true_depth.shape), cfg
+    )
+    missing = rng.random(measured.shape, dtype=np.float32) < sampled[..., 2]
     measured[missing] = 0.0
     return noisy_rgb, measured

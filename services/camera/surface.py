@@ -6,6 +6,8 @@ optical frame (z forward, x right, y down); 0 or non-finite means no reading.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 
@@ -20,6 +22,36 @@ def pixel_rays(camera_matrix: np.ndarray, height: int, width: int) -> tuple[np.n
     return np.broadcast_to(x[None, :], (height, width)), np.broadcast_to(y[:, None], (height, width))
 
 
+@functools.lru_cache(maxsize=8)
+def pixel_grid(height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every pixel's column ``u`` and row ``v`` [px], each (H, W) float32 (read-only: shared)."""
+    columns = np.broadcast_to(np.arange(width, dtype=np.float32)[None, :], (height, width)).copy()
+    rows = np.broadcast_to(np.arange(height, dtype=np.float32)[:, None], (height, width)).copy()
+    for grid in (columns, rows):
+        grid.flags.writeable = False
+    return columns, rows
+
+
+@functools.lru_cache(maxsize=8)
+def _ray_norm_sq_cached(fx: float, fy: float, cx: float, cy: float, height: int, width: int) -> np.ndarray:
+    x, y = pixel_rays(np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]]), height, width)
+    norm_sq = x * x + y * y + np.float32(1.0)
+    norm_sq.flags.writeable = False  # shared between calls: nobody may change it
+    return norm_sq
+
+
+def ray_norm_sq(camera_matrix: np.ndarray, height: int, width: int) -> np.ndarray:
+    """``|(x, y, 1)|² = x² + y² + 1`` (H, W) float32 of every pixel's viewing ray (read-only).
+
+    It depends only on ``camera_matrix`` (3, 3) ``K`` [px] and the image size, so it is computed
+    once per calibration and size and shared.
+    """
+    fx, fy, cx, cy = (
+        float(v) for v in (camera_matrix[0, 0], camera_matrix[1, 1], camera_matrix[0, 2], camera_matrix[1, 2])
+    )
+    return _ray_norm_sq_cached(fx, fy, cx, cy, int(height), int(width))
+
+
 def back_project(depth: np.ndarray, camera_matrix: np.ndarray) -> np.ndarray:
     """Points (H, W, 3) [m] in the optical frame of every pixel of ``depth`` (H, W) [m]."""
     x, y = pixel_rays(camera_matrix, *depth.shape)
@@ -31,8 +63,10 @@ def _depth_gradients(depth: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndar
     z = np.where(np.isfinite(depth) & (depth > 0), depth, 0.0).astype(np.float32)
     dz_du = np.zeros_like(z)
     dz_dv = np.zeros_like(z)
-    dz_du[:, 1:-1] = (z[:, 2:] - z[:, :-2]) * np.float32(0.5)
-    dz_dv[1:-1, :] = (z[2:, :] - z[:-2, :]) * np.float32(0.5)
+    np.subtract(z[:, 2:], z[:, :-2], out=dz_du[:, 1:-1])
+    np.subtract(z[2:, :], z[:-2, :], out=dz_dv[1:-1, :])
+    dz_du *= np.float32(0.5)  # the border columns and rows are set below
+    dz_dv *= np.float32(0.5)
     # the border: one-sided differences
     dz_du[:, 0], dz_du[:, -1] = z[:, 1] - z[:, 0], z[:, -1] - z[:, -2]
     dz_dv[0, :], dz_dv[-1, :] = z[1, :] - z[0, :], z[-1, :] - z[-2, :]
@@ -64,8 +98,12 @@ def _unnormalised_normals(depth: np.ndarray, camera_matrix: np.ndarray) -> tuple
     height, width = z.shape
     u = np.arange(width, dtype=np.float32)[None, :] - cx
     v = np.arange(height, dtype=np.float32)[:, None] - cy
-    nx, ny = fx * dz_du, fy * dz_dv
-    nz = -(u * dz_du + v * dz_dv + z)
+    nz = u * dz_du
+    nz += v * dz_dv
+    nz += z
+    np.negative(nz, out=nz)
+    nx = np.multiply(dz_du, fx, out=dz_du)  # the gradients become the normal's x and y, in place
+    ny = np.multiply(dz_dv, fy, out=dz_dv)
     return z, nx, ny, nz, _has_normal(z)
 
 
@@ -88,7 +126,12 @@ def incidence_angles(depth: np.ndarray, camera_matrix: np.ndarray) -> np.ndarray
     normalisation. Pixels without a normal (no reading, or a neighbour without one) get π/2.
     """
     z, nx, ny, nz, ok = _unnormalised_normals(depth, camera_matrix)
-    x, y = pixel_rays(camera_matrix, *z.shape)
-    norm = np.sqrt((nx * nx + ny * ny + nz * nz) * (x * x + y * y + np.float32(1.0)))
-    cosine = np.where(ok, z / np.where(ok, norm, 1.0), 0.0)
-    return np.arccos(np.clip(cosine, 0.0, 1.0)).astype(np.float32)
+    # |n|²·|ray|², in place (the same operations in the same order as written out, fewer arrays)
+    norm = np.multiply(nx, nx, out=nx)
+    norm += np.multiply(ny, ny, out=ny)
+    norm += np.multiply(nz, nz, out=nz)
+    norm *= ray_norm_sq(camera_matrix, *z.shape)
+    np.sqrt(norm, out=norm)
+    cosine = np.divide(z, norm, out=np.zeros_like(z), where=ok)
+    np.clip(cosine, 0.0, 1.0, out=cosine)
+    return np.arccos(cosine, out=cosine)
