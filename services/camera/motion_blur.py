@@ -89,6 +89,5 @@ def motion_blur(
         np.subtract(rows, np.multiply(v_dot, dt, out=map_v), out=map_v)
         cv2.remap(image, map_u, map_v, dst=sample, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         accumulated += sample
-    blurred = cv2.cvtColor(accumulated, cv2.COLOR_RGBA2RGB)
-    blurred /= np.float32(n_samples)
-    return blurred
+    blurred: np.ndarray = cv2.cvtColor(accumulated, cv2.COLOR_RGBA2RGB)
+    return np.divide(blurred, np.float32(n_samples), out=blurred)
