@@ -3,22 +3,30 @@ switch and its seeding."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from services.camera.colour_noise import colour_noise_std_dn
+from services.camera.colour_noise import add_colour_noise, colour_noise_std_dn
 from services.camera.depth_dropout import projector_shadow
-from services.camera.depth_sensor import measured_std_m
+from services.camera.depth_sensor import (
+    axial_noise_std_m,
+    disparity_statistics,
+    measured_std_m,
+    resample,
+    sensor_sampling_map,
+)
 from services.camera.motion_blur import image_motion_px_per_s, motion_blur
-from services.camera.noise import CameraMotion, CameraNoiseError, apply_camera_noise
+from services.camera.noise import CameraMotion, CameraNoiseError, apply_camera_noise, standard_normal_float32
 from services.camera.noise_config import CameraNoiseConfig
-from services.camera.surface import incidence_angles, surface_normals
+from services.camera.surface import incidence_angles, pixel_grid, ray_norm_sq, surface_normals
 
 H, W = 240, 320
 K = np.array([[290.0, 0.0, 159.5], [0.0, 290.0, 119.5], [0.0, 0.0, 1.0]])
 GREY = np.full((H, W, 3), 128, np.uint8)
-QUIET = {"edge_dropout_probability": 0.0, "dark_dropout_probability": 0.0, "lateral_noise_px": 0.0}
+QUIET: dict[str, Any] = {"edge_dropout_probability": 0.0, "dark_dropout_probability": 0.0, "lateral_noise_px": 0.0}
 
 
 def flat(depth_m: float) -> np.ndarray:
@@ -217,3 +225,124 @@ def test_config_rejects_inverted_ranges() -> None:
         CameraNoiseConfig(grazing_start_deg=86.0, grazing_end_deg=85.0)
     with pytest.raises(ValidationError, match="extra"):
         CameraNoiseConfig(sigma=1.0)  # type: ignore[call-arg]
+
+
+# --- the fast implementation: its random source, its caches, and what it must not change ------
+
+
+def test_box_muller_draws_are_independent_standard_normals() -> None:
+    from scipy.special import ndtr
+
+    draws = standard_normal_float32(np.random.default_rng(11), (3, 50_001))  # odd count: one pair half used
+    assert draws.shape == (3, 50_001) and draws.dtype == np.float32
+    flat_draws = draws.ravel().astype(np.float64)
+    assert abs(flat_draws.mean()) < 0.01 and flat_draws.var() == pytest.approx(1.0, abs=0.015)
+    ordered = np.sort(flat_draws)  # Kolmogorov-Smirnov against Φ, at the 1 % level (1.63/√n)
+    ks = np.max(np.abs(np.arange(1, ordered.size + 1) / ordered.size - ndtr(ordered)))
+    assert ks < 1.63 / np.sqrt(ordered.size)
+    excess_kurtosis = np.mean(flat_draws**4) / np.mean(flat_draws**2) ** 2 - 3.0
+    assert abs(excess_kurtosis) < 0.05  # Gaussian tails, not a uniform's (−1.2) or a Laplace's (3)
+    half = flat_draws.size // 2  # the cosine and sine halves of the same pairs must not correlate
+    assert abs(np.corrcoef(flat_draws[:half], flat_draws[half : 2 * half])[0, 1]) < 0.01
+    assert np.abs(flat_draws).max() <= np.sqrt(-2 * np.log(2.0**-24)) + 1e-4  # the 24-bit radius bound
+
+
+def test_same_seed_and_stamp_same_bytes_while_moving_and_whatever_the_threads() -> None:
+    """Lockstep replays rely on it: the blurred, noisy frame is a function of (seed, stamp)."""
+    import cv2
+
+    rng = np.random.default_rng(5)
+    rgb = rng.integers(0, 256, (H, W, 3), dtype=np.uint8)
+    depth = step_scene()
+    motion = CameraMotion(linear_mps=np.array([0.05, 0.0, 0.1]), angular_radps=np.array([0.0, 0.3, 0.1]))
+    threads = cv2.getNumThreads()
+    try:
+        cv2.setNumThreads(1)
+        one = apply_camera_noise(rgb, depth, K, 42, CameraNoiseConfig(seed=2), motion)
+        cv2.setNumThreads(max(2, threads))
+        many = apply_camera_noise(rgb, depth, K, 42, CameraNoiseConfig(seed=2), motion)
+    finally:
+        cv2.setNumThreads(threads)
+    assert one[0].tobytes() == many[0].tobytes() and one[1].tobytes() == many[1].tobytes()
+
+
+def test_inputs_are_left_untouched() -> None:
+    """The model works in place on its own arrays only (the still path hands the render on)."""
+    rng = np.random.default_rng(6)
+    rgb = rng.integers(0, 256, (H, W, 3), dtype=np.uint8)
+    depth = step_scene()
+    rgb_before, depth_before = rgb.copy(), depth.copy()
+    for motion in (None, CameraMotion(angular_radps=np.array([0.0, 0.3, 0.0]))):
+        out_rgb, out_depth = apply_camera_noise(rgb, depth, K, 1, CameraNoiseConfig(), motion)
+        assert out_rgb is not rgb and out_depth is not depth
+    assert np.array_equal(rgb, rgb_before) and np.array_equal(depth, depth_before)
+
+
+def test_cached_grids_are_read_only() -> None:
+    columns, rows = pixel_grid(H, W)
+    assert columns[3, 7] == 7 and rows[3, 7] == 3
+    with pytest.raises(ValueError, match="read-only"):
+        columns[0, 0] = 1.0
+    norm_sq = ray_norm_sq(K, H, W)
+    assert norm_sq[int(K[1, 2]) + 1, int(K[0, 2]) + 1] == pytest.approx(1.0 + 2 * (0.5 / 290.0) ** 2)
+    with pytest.raises(ValueError, match="read-only"):
+        norm_sq[0, 0] = 1.0
+
+
+def test_int16_sampling_map_reads_what_a_float_map_reads() -> None:
+    """``sensor_sampling_map``'s int16 map takes the same pixel as cv2.remap's nearest rounding
+    of the float positions ``(u − dx + σ·n_u, v − dy + σ·n_v)`` it replaces."""
+    import cv2
+
+    cfg = CameraNoiseConfig(lateral_noise_px=1.3, depth_shift_px=(0.7, -0.4))
+    normals = standard_normal_float32(np.random.default_rng(8), (2, H, W))
+    map_u = np.arange(W, dtype=np.float32)[None, :] - np.float32(0.7) + np.float32(1.3) * normals[0]
+    map_v = np.arange(H, dtype=np.float32)[:, None] + np.float32(0.4) + np.float32(1.3) * normals[1]
+    image = np.random.default_rng(9).random((H, W), dtype=np.float32)
+    expected = cv2.remap(image, map_u, map_v, cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=-1.0)
+    sampled = resample(image, sensor_sampling_map((H, W), cfg, normals.copy()), fill=-1.0)
+    assert np.array_equal(sampled, expected)
+    assert np.mean(sampled == -1.0) > 0  # some samples fall outside the image and read the fill
+
+
+def test_lateral_jitter_offsets_follow_the_rounded_gaussian() -> None:
+    """The column a depth pixel reads is ``u + round(−dx + σ·n)``: its histogram is the
+    Gaussian's mass on each unit interval (Nguyen et al.'s lateral noise, nearest pixel)."""
+    from scipy.special import ndtr
+
+    sigma, dx = 0.8, 0.7
+    cfg = CameraNoiseConfig(lateral_noise_px=sigma, depth_shift_px=(dx, 0.0))
+    sampling = sensor_sampling_map((H, W), cfg, standard_normal_float32(np.random.default_rng(10), (2, H, W)))
+    offsets = sampling[20:-20, 20:-20, 0].astype(int) - np.arange(20, W - 20)[None, :]
+    values = np.arange(-5, 5)
+    observed = np.array([np.mean(offsets == j) for j in values])
+    expected = ndtr((values + 0.5 + dx) / sigma) - ndtr((values - 0.5 + dx) / sigma)
+    assert np.allclose(observed, expected, atol=0.004)
+
+
+def test_disparity_statistics_are_the_axial_noise_in_disparity_units() -> None:
+    cfg = CameraNoiseConfig()
+    depth = np.linspace(0.6, 4.0, W, dtype=np.float32)[None, :].repeat(H, axis=0)
+    incidence = np.linspace(0.0, np.deg2rad(84.0), H, dtype=np.float32)[:, None].repeat(W, axis=1)
+    mean_units, std_units = disparity_statistics(depth, incidence, cfg)
+    k = cfg.disparity_per_inverse_depth
+    assert np.allclose(mean_units, 1.0 / (k * depth.astype(float)), rtol=1e-5)
+    expected = axial_noise_std_m(depth.astype(float), incidence.astype(float), cfg) / (k * depth.astype(float) ** 2)
+    assert np.allclose(std_units, expected, rtol=1e-4)
+    assert std_units[0, 0] == pytest.approx(cfg.disparity_noise_units, rel=1e-6)  # head-on: σ_d alone
+
+
+def test_colour_noise_on_a_blurred_image_keeps_its_std() -> None:
+    """Blur moves light without changing a uniform image, so the noise is the shot + read model."""
+    cfg = CameraNoiseConfig()
+    turning = CameraMotion(angular_radps=np.array([0.0, 0.3, 0.0]))
+    noisy = np.stack([apply_camera_noise(GREY, flat(1.0), K, s, cfg, turning)[0] for s in range(3)]).astype(float)
+    expected = float(colour_noise_std_dn(np.array(128.0), cfg.shot_noise_dn, cfg.read_noise_dn))
+    assert abs(np.mean(noisy - 128)) < 0.05 and np.std(noisy - 128) == pytest.approx(expected, rel=0.05)
+
+
+def test_noise_draws_of_the_wrong_shape_are_named() -> None:
+    with pytest.raises(ValueError, match=r"standard_normal must be float32 with the rgb's shape \(240, 320, 3\)"):
+        add_colour_noise(GREY, 0.12, 1.5, np.zeros((H, W), np.float32))
+    with pytest.raises(ValueError, match=r"standard_normal_uv must be \(2, 240, 320\) draws, got None"):
+        sensor_sampling_map((H, W), CameraNoiseConfig(), None)
