@@ -77,17 +77,23 @@ def motion_blur(
     # warped as four channels: OpenCV's bilinear remap of float32 RGBA is vectorised and twice as
     # fast as RGB, with the same values per channel
     image = cv2.cvtColor(rgb, cv2.COLOR_RGB2RGBA).astype(np.float32)
-    accumulated = np.zeros_like(image)
+    accumulated = np.empty_like(image)  # the first sample is written here, the others added
     sample = np.empty_like(image)
     map_u, map_v = np.empty_like(u_dot), np.empty_like(v_dot)
-    for fraction in np.linspace(-0.5, 0.5, n_samples):
+    for index, fraction in enumerate(np.linspace(-0.5, 0.5, n_samples)):
         dt = np.float32(fraction * exposure_s)
+        destination = accumulated if index == 0 else sample
         if dt == 0:  # the sample at mid-exposure is the image itself (the identity warp is exact)
-            accumulated += image
-            continue
-        np.subtract(columns, np.multiply(u_dot, dt, out=map_u), out=map_u)
-        np.subtract(rows, np.multiply(v_dot, dt, out=map_v), out=map_v)
-        cv2.remap(image, map_u, map_v, dst=sample, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        accumulated += sample
+            warped: np.ndarray = image
+        else:
+            np.subtract(columns, np.multiply(u_dot, dt, out=map_u), out=map_u)
+            np.subtract(rows, np.multiply(v_dot, dt, out=map_v), out=map_v)
+            warped = cv2.remap(
+                image, map_u, map_v, dst=destination, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+            )
+        if index > 0:
+            accumulated += warped
+        elif warped is not accumulated:  # the first sample was the identity: copy it in
+            np.copyto(accumulated, warped)
     blurred: np.ndarray = cv2.cvtColor(accumulated, cv2.COLOR_RGBA2RGB)
     return np.divide(blurred, np.float32(n_samples), out=blurred)
