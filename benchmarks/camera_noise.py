@@ -7,9 +7,11 @@ threading. Each threading runs in its own process (OpenBLAS reads its thread cou
 loaded); both time the same rendered frames (``MarkerScene`` views of the room at 0.8-1.3 m, so
 real depth edges, shadows and grazing floor), every frame ``--repeats`` times with its own stamp.
 
-Figures per case: the median and 90th percentile of wall-clock ms per frame, and the median of
-the process's CPU ms per frame (all its threads; less sensitive to other work on the shared
-cores than wall clock, but not immune to it). The load average before and after is recorded:
+Figures per case: the median, 90th percentile and minimum of wall-clock ms per frame, and the
+median and minimum of the process's CPU ms per frame (all its threads; less sensitive to other
+work on the shared cores than wall clock, but not immune to it: caches and memory bandwidth are
+shared too). The minimum is the least disturbed frame, the closest this machine gets to a quiet
+core. The load average before and after is recorded:
 on a loaded machine the wall-clock figures are the machine's, not the model's.
 
 ``--source DIR`` times the noise model of another checkout with the same API (e.g. ``/work/main``
@@ -84,6 +86,8 @@ def time_frames(path: Path, threading: str, repeats: int, turn_radps: float) -> 
             "median_ms": round(statistics.median(wall_ms), 2),
             "p90_ms": round(float(np.percentile(wall_ms, 90)), 2),
             "median_cpu_ms": round(statistics.median(cpu_ms), 2),
+            "min_ms": round(min(wall_ms), 2),  # the least disturbed frame: closest to a quiet core
+            "min_cpu_ms": round(min(cpu_ms), 2),
             "frames_timed": len(wall_ms),
             "cv2_threads": cv2.getNumThreads(),
         }
@@ -137,13 +141,15 @@ def main(argv: list[str] | None = None) -> int:
             for threading in THREADINGS
         }
     load_after = os.getloadavg()
-    print(f"{'case':<10}{'threads':<9}{'median ms':>10}{'p90 ms':>9}{'cpu ms':>9}{'target':>9}")
+    print(
+        f"{'case':<10}{'threads':<9}{'median ms':>10}{'p90 ms':>9}{'min ms':>9}{'cpu ms':>9}{'min cpu':>9}{'target':>9}"
+    )
     for threading, by_motion in cases.items():
         for motion, figure in by_motion.items():
             target = f"{TARGET_MS:g}" if threading == "one" else ""
             print(
-                f"{motion:<10}{threading:<9}{figure['median_ms']:>10.1f}{figure['p90_ms']:>9.1f}"
-                f"{figure['median_cpu_ms']:>9.1f}{target:>9}"
+                f"{motion:<10}{threading:<9}{figure['median_ms']:>10.1f}{figure['p90_ms']:>9.1f}{figure['min_ms']:>9.1f}"
+                f"{figure['median_cpu_ms']:>9.1f}{figure['min_cpu_ms']:>9.1f}{target:>9}"
             )
     print(f"load average (1 min) before {load_before[0]:.1f}, after {load_after[0]:.1f} on {os.cpu_count()} cores")
     result = {

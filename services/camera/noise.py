@@ -135,10 +135,11 @@ def apply_camera_noise(
     # everything a depth pixel's reading depends on, per scene point (before the sampling)
     incidence = incidence_angles(true_depth, k)
     edges = depth_edges(true_depth, cfg.edge_jump_m)
-    incidence[edges] = 0.0  # no normal across a depth jump: the edge model decides these pixels
+    # (masks applied by arithmetic, which is exact here and faster than boolean indexing)
+    incidence *= ~edges  # no normal across a depth jump (θ = 0): the edge model decides these pixels
     p_missing = dropout_probability(luminance(rgb), incidence, edges, cfg)
-    p_missing[projector_shadow(true_depth, float(k[0, 0]), cfg.projector_baseline_m)] = 1.0
-    p_missing[out_of_range(true_depth, cfg)] = 1.0  # includes the pixels without depth (0)
+    np.maximum(p_missing, projector_shadow(true_depth, float(k[0, 0]), cfg.projector_baseline_m), out=p_missing)
+    np.maximum(p_missing, out_of_range(true_depth, cfg), out=p_missing)  # includes the pixels without depth (0)
     disparity_units, std_units = disparity_statistics(true_depth, incidence, cfg)
     scene = cv2.merge([disparity_units, std_units, p_missing])
 
@@ -148,6 +149,5 @@ def apply_camera_noise(
     measured = depth_from_disparity(
         sampled[..., 0], sampled[..., 1], standard_normal_float32(rng, true_depth.shape), cfg
     )
-    missing = rng.random(measured.shape, dtype=np.float32) < sampled[..., 2]
-    measured[missing] = 0.0
+    measured *= rng.random(measured.shape, dtype=np.float32) >= sampled[..., 2]  # missing: 0
     return noisy_rgb, measured
