@@ -242,8 +242,11 @@ def test_box_muller_draws_are_independent_standard_normals() -> None:
     assert ks < 1.63 / np.sqrt(ordered.size)
     excess_kurtosis = np.mean(flat_draws**4) / np.mean(flat_draws**2) ** 2 - 3.0
     assert abs(excess_kurtosis) < 0.05  # Gaussian tails, not a uniform's (−1.2) or a Laplace's (3)
-    half = flat_draws.size // 2  # the cosine and sine halves of the same pairs must not correlate
-    assert abs(np.corrcoef(flat_draws[:half], flat_draws[half : 2 * half])[0, 1]) < 0.01
+    pairs = (flat_draws.size + 1) // 2  # draw i is cos of pair i, draw pairs + i the sin of the same pair
+    cosines, sines = flat_draws[: flat_draws.size - pairs], flat_draws[pairs:]
+    four_sigma = 4.0 / np.sqrt(cosines.size)  # of a correlation between independent variables
+    assert abs(np.corrcoef(cosines, sines)[0, 1]) < four_sigma
+    assert abs(np.corrcoef(cosines**2, sines**2)[0, 1]) < four_sigma  # independent, not only uncorrelated
     assert np.abs(flat_draws).max() <= np.sqrt(-2 * np.log(2.0**-24)) + 1e-4  # the 24-bit radius bound
 
 
