@@ -6,16 +6,21 @@ pair. Sources and parameters: :mod:`services.camera.noise_config`. In order:
 
 1. colour: motion blur over the exposure (:mod:`~services.camera.motion_blur`), then shot and
    read noise, rounded to 8 bits (:mod:`~services.camera.colour_noise`);
-2. depth, on the true geometry: incidence angles from the depth image's normals, the
-   projector's shadow, depth edges (:mod:`~services.camera.depth_dropout`);
-3. depth sampling: every depth pixel looks at the scene shifted by the colour-depth
-   misregistration plus lateral jitter (nearest pixel: no blends across edges);
-4. depth measurement: disparity noise growing with Z² and the incidence angle, rounded to the
-   sensor's disparity units (:mod:`~services.camera.depth_sensor`);
-5. missing depth (0): shadow, random loss at edges, on dark and grazing surfaces, out of range.
+2. depth, per scene point on the true geometry: incidence angles from the depth image's
+   normals, the projector's shadow, depth edges (:mod:`~services.camera.depth_dropout`), and
+   from them the chance of no reading (dark, grazing, edge; certain in the shadow and out of
+   range) and the disparity with its noise σ (:mod:`~services.camera.depth_sensor`);
+3. depth sampling: every depth pixel takes those values from the scene point shifted by the
+   colour-depth misregistration plus lateral jitter (nearest pixel: no blends across edges);
+4. depth measurement: the sampled disparity plus Gaussian noise, rounded to the sensor's
+   disparity units, back to depth;
+5. missing depth (0) where a uniform draw falls below the sampled chance of no reading.
 
 The random stream of a frame is seeded by ``(config.seed, stamp_ns)``: the same frame gives the
-same noise, whatever came before. ``config.enabled = False`` returns copies of the inputs.
+same noise (the same bytes), whatever came before. Its draws, in order: colour normals
+(H, W, 3), lateral jitter normals (2, H, W) if ``lateral_noise_px > 0``, disparity normals
+(H, W), dropout uniforms (H, W); normals by :func:`standard_normal_float32`.
+``config.enabled = False`` returns copies of the inputs.
 """
 
 from __future__ import annotations
