@@ -281,6 +281,18 @@ def test_inputs_are_left_untouched() -> None:
     assert np.array_equal(rgb, rgb_before) and np.array_equal(depth, depth_before)
 
 
+def test_views_of_odd_sizes_give_what_their_copies_give() -> None:
+    """Renders arrive as views (rows flipped, channels sliced); OpenCV must see the same pixels."""
+    rng = np.random.default_rng(7)
+    rgb = rng.integers(0, 256, (121, 162, 4), dtype=np.uint8)[::-1, 1:, :3]  # (121, 161, 3), negative strides
+    depth = np.ascontiguousarray((1.0 + rng.random((161, 121))).T)[::-1]  # float64, flipped
+    motion = CameraMotion(linear_mps=np.array([0.1, 0.0, 0.2]), angular_radps=np.array([0.2, 0.3, 0.1]))
+    viewed = apply_camera_noise(rgb, depth, K, 9, CameraNoiseConfig(), motion)
+    copied = apply_camera_noise(rgb.copy(), depth.copy(), K, 9, CameraNoiseConfig(), motion)
+    assert viewed[0].shape == (121, 161, 3) and viewed[1].dtype == np.float32
+    assert np.array_equal(viewed[0], copied[0]) and np.array_equal(viewed[1], copied[1])
+
+
 def test_cached_grids_are_read_only() -> None:
     columns, rows = pixel_grid(H, W)
     assert columns[3, 7] == 7 and rows[3, 7] == 3
