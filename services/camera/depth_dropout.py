@@ -26,17 +26,20 @@ def projector_shadow(depth_m: np.ndarray, focal_px: float, baseline_m: float) ->
     width = depth_m.shape[1]
     if baseline_m <= 0:
         return np.zeros(depth_m.shape, bool)
-    valid = depth_m > 0
-    disparity_px = np.divide(focal_px * baseline_m, depth_m, out=np.zeros(depth_m.shape, depth_m.dtype), where=valid)
-    # transposed to (W, H), so that the running minimum along a row is one vectorised pass per column
-    projector_u = np.ascontiguousarray(disparity_px.T, dtype=np.float64)
-    np.subtract(np.arange(width, dtype=np.float64)[:, None], projector_u, out=projector_u)
-    projector_u[~valid.T] = np.inf
+    # in the transposed (W, H) layout, the running minimum along a row is one vectorised pass per
+    # column; float32 (a column index to ~1e-4 px)
+    depth_t = cv2.transpose(np.ascontiguousarray(depth_m, dtype=np.float32))
+    valid_t = depth_t > 0
+    projector_u = np.divide(np.float32(focal_px * baseline_m), depth_t, out=np.zeros_like(depth_t), where=valid_t)
+    np.subtract(np.arange(width, dtype=np.float32)[:, None], projector_u, out=projector_u)
+    projector_u[~valid_t] = np.inf
     right_of = np.empty_like(projector_u)  # right_of[u] = min of projector_u over the columns right of u
     right_of[-1] = np.inf
     np.minimum.accumulate(projector_u[:0:-1], axis=0, out=right_of[-2::-1])
-    right_of += 0.5
-    return valid & (projector_u > right_of).T
+    right_of += np.float32(0.5)
+    shadow_t = valid_t & (projector_u > right_of)
+    shadow: np.ndarray = cv2.transpose(shadow_t.view(np.uint8)).view(bool)
+    return shadow
 
 
 def depth_edges(depth_m: np.ndarray, jump_m: float) -> np.ndarray:
