@@ -61,12 +61,11 @@ def back_project(depth: np.ndarray, camera_matrix: np.ndarray) -> np.ndarray:
 def _depth_gradients(depth: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Valid depth (H, W) [m] (0 = none), and its central differences per pixel along u and v."""
     z = np.where(np.isfinite(depth) & (depth > 0), depth, 0.0).astype(np.float32)
-    dz_du = np.zeros_like(z)
-    dz_dv = np.zeros_like(z)
-    np.subtract(z[:, 2:], z[:, :-2], out=dz_du[:, 1:-1])
-    np.subtract(z[2:, :], z[:-2, :], out=dz_dv[1:-1, :])
-    dz_du *= np.float32(0.5)  # the border columns and rows are set below
-    dz_dv *= np.float32(0.5)
+    dz_du = np.empty_like(z)  # every element is written: the interior here, the border below
+    dz_dv = np.empty_like(z)
+    interior_u, interior_v = dz_du[:, 1:-1], dz_dv[1:-1, :]
+    np.multiply(np.subtract(z[:, 2:], z[:, :-2], out=interior_u), np.float32(0.5), out=interior_u)
+    np.multiply(np.subtract(z[2:, :], z[:-2, :], out=interior_v), np.float32(0.5), out=interior_v)
     # the border: one-sided differences
     dz_du[:, 0], dz_du[:, -1] = z[:, 1] - z[:, 0], z[:, -1] - z[:, -2]
     dz_dv[0, :], dz_dv[-1, :] = z[1, :] - z[0, :], z[-1, :] - z[-2, :]
