@@ -52,8 +52,8 @@ def disparity_statistics(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The true disparity ``1/(k·Z)`` and the σ of its measurement, each (H, W) float32
     [disparity units], of a surface at z-depth ``depth_m`` (H, W) [m] seen at ``incidence_rad``
-    (H, W) [rad]: σ = :func:`axial_noise_std_m` / (k·Z²). Pixels without depth (0) get the
-    values of a head-on surface at 1 m (their reading is dropped anyway)."""
+    (H, W) [rad]: σ = :func:`axial_noise_std_m` / (k·Z²). Pixels without depth (0) are given
+    Z = 1 m (finite values; their reading is dropped anyway)."""
     k = config.disparity_per_inverse_depth
     safe = np.where(depth_m > 0, depth_m, np.float32(1.0)).astype(np.float32, copy=False)
     inverse_depth = np.reciprocal(safe)
