@@ -67,7 +67,7 @@ def frame_rng(seed: int, stamp_ns: int) -> np.random.Generator:
 
 def standard_normal_float32(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
     """Standard normal draws of ``shape``, float32, by the Box-Muller transform of ``rng``'s
-    float32 uniforms (about 3x faster than ``rng.standard_normal(dtype=np.float32)``, whose
+    float32 uniforms (2-3x faster here than ``rng.standard_normal(dtype=np.float32)``, whose
     ziggurat draws one value per call of its inner loop).
 
     Pairs ``(u1, u2)`` of uniforms on (0, 1] × [0, 1) give ``√(−2 ln u1)·cos(2π u2)`` and
