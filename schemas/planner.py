@@ -35,6 +35,12 @@ class MotionGoal(Stamped):
     joint_positions: list[float] = []
     pose: Pose | None = None
     """Cartesian target of the limb's end frame in ``header.frame_id``."""
+    start_time_ns: Annotated[int, Field(ge=0)] | None = None
+    """Common start time [ns of sim time]: every limb of one goal starts its trajectory at this
+    instant (``None``: at the controller's next tick). A start already past is refused."""
+    seed: Annotated[int, Field(ge=0)] = 0
+    """Seeds whatever the goal samples (the fixation sequence of the gaze chain); the same for
+    every limb of one goal, so eyes and head agree on where to look."""
 
 
 class MotionStatus(Stamped):
@@ -42,6 +48,8 @@ class MotionStatus(Stamped):
 
     goal_id: str
     limb: LimbGroup
-    state: Literal["accepted", "running", "succeeded", "failed", "cancelled"]
+    state: Literal["accepted", "running", "succeeded", "failed", "cancelled", "refused", "holding"]
+    """``refused``: the goal was never started (``detail`` says why); ``holding``: the controller
+    holds its posture (no joint states, or no goal) and says why in ``detail``."""
     progress: Annotated[float, Field(ge=0, le=1)] = 0.0
     detail: str = ""

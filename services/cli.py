@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "ssvep": ("services.ssvep.main", "decode SSVEP from EEG into intents"),
     "ui": ("services.ui.main", "the HMD view and the stimuli on offer (and `ui snapshot`)"),
     "user": ("services.user.main", "the simulated user following a scenario script"),
+    "limb": ("services.limbs.main", "one limb controller (eyes, head, torso, arm) at 200 Hz"),
     "experiment": ("services.experiments.main", "run an experiment and write its report"),
 }
 

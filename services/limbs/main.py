@@ -1,0 +1,123 @@
+"""``surrogate limb --limb head``: one limb controller (eyes, head, torso or arm) at 200 Hz of sim time.
+
+Each limb is its own process and lockstep participant (named after the limb: ``eyes``, ``head``,
+``torso``, ``arm``). It loads the human motion model (``--model-path``, a file from
+``python -m services.motion.fit``; empty: fit one at start-up from ``--trials`` generated
+demonstrations per action with ``--seed``, deterministic), builds the iCub's kinematics, and every
+tick (``ticks(bus, 0.005, stop, participant=limb)``) reads the newest ``sim/joint_states`` and the
+goals on ``motion/goal/{limb}``, steps :class:`~services.limbs.controller.LimbController`, and
+publishes ``cmd/joints/{group}`` and ``motion/status/{limb}``. A goal's plan is computed in the
+tick it arrives (up to about 0.5 s of wall time for an arm IK over a whole path; in lockstep the
+sim waits for it).
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import threading
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from schemas.planner import MotionGoal, MotionStatus
+from schemas.robot import JointCommand, JointState
+from services.bus_api import Bus
+from services.limbs.controller import LimbController
+from services.limbs.kinematics import RobotKinematics
+from services.limbs.plans import MotionPlanner
+from services.motion.demonstrations.generator import generate_demonstrations
+from services.motion.human_model import HumanMotionModel
+from services.motion.model_file import load_model
+from services.runtime import service_main
+from services.ticks import ticks
+
+log = logging.getLogger("surrogate.limb")
+
+GROUP_OF_LIMB = {"eyes": "eyes", "head": "head", "torso": "torso", "arm": "right_arm"}
+"""Service (and lockstep participant) name → the limb group it commands and reports on."""
+
+
+class LimbConfig(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    limb: str = Field(default="head", description=f"which limb: one of {list(GROUP_OF_LIMB)}")
+    model_path: str = Field(default="", description="human motion model file (.npz); empty: fit one at start-up")
+    trials: int = Field(default=10, ge=2, le=200, description="generated demonstrations per action when fitting")
+    seed: int = Field(default=0, ge=0, description="seed of the generated demonstrations when fitting")
+    period_s: float = Field(default=0.005, gt=0, description="loop period [s of sim time]")
+    delay_s: float = Field(default=0.005, ge=0, le=0.05, description="command-to-servo delay compensated [s]")
+    state_timeout_s: float = Field(default=0.05, gt=0, description="joint states older than this: hold [s]")
+
+    @field_validator("limb")
+    @classmethod
+    def _known_limb(cls, value: str) -> str:
+        if value not in GROUP_OF_LIMB:
+            raise ValueError(f"limb {value!r}: choose one of {list(GROUP_OF_LIMB)}")
+        return value
+
+
+def human_model(cfg: LimbConfig) -> HumanMotionModel:
+    """The model file if given, else a model fitted on generated demonstrations (deterministic)."""
+    if cfg.model_path:
+        return load_model(cfg.model_path)
+    return HumanMotionModel().fit(generate_demonstrations(cfg.trials, seed=cfg.seed))
+
+
+def controller_for(cfg: LimbConfig, model: HumanMotionModel | None = None) -> LimbController:
+    planner = MotionPlanner(model or human_model(cfg), RobotKinematics(), cfg.period_s)
+    return LimbController(GROUP_OF_LIMB[cfg.limb], planner, cfg.period_s, cfg.delay_s, cfg.state_timeout_s)
+
+
+def run(bus: Bus, cfg: LimbConfig, stop: threading.Event, controller: LimbController | None = None) -> None:
+    group = GROUP_OF_LIMB[cfg.limb]
+    ctrl = controller or controller_for(cfg)
+    states = bus.subscribe("sim/joint_states")
+    goals = bus.subscribe("motion/goal/{limb}", group)
+    command_pub = bus.publisher("cmd/joints/{group}", group)
+    status_pub = bus.publisher("motion/status/{limb}", group)
+    names = list(ctrl.joints)
+    log.info("%s controller ready (joints %s)", cfg.limb, ", ".join(names))
+    try:
+        for tick in ticks(bus, cfg.period_s, stop, participant=cfg.limb):
+            updates = []
+            for item in goals.drain():
+                goal = item.message
+                assert isinstance(goal, MotionGoal)
+                updates += ctrl.on_goal(goal, tick.stamp_ns)
+            newest = states.latest()
+            state = newest.message if newest is not None else None
+            assert state is None or isinstance(state, JointState)
+            measured = state.as_dict() if state is not None else None
+            velocity = (
+                dict(zip(state.name, state.velocity, strict=True)) if state is not None and state.velocity else None
+            )
+            stamp = state.header.stamp_ns if state is not None else None
+            command, more = ctrl.step(tick.stamp_ns, measured, stamp, velocity)
+            for update in updates + more:
+                log.info("%s goal %r: %s %s", cfg.limb, update.goal_id, update.state, update.detail)
+                status_pub.publish(
+                    MotionStatus(
+                        header=status_pub.header(tick.stamp_ns),
+                        goal_id=update.goal_id,
+                        limb=group,  # type: ignore[arg-type]
+                        state=update.state,  # type: ignore[arg-type]
+                        progress=update.progress,
+                        detail=update.detail,
+                    )
+                )
+            if command is not None:
+                header = command_pub.header(stamp if stamp is not None else tick.stamp_ns)
+                command_pub.publish(JointCommand(header=header, group=group, name=names, position=command.tolist()))  # type: ignore[arg-type]
+    finally:
+        states.close()
+        goals.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    limb = next((args[i + 1] for i, a in enumerate(args[:-1]) if a == "--limb"), "head")
+    return service_main(limb, LimbConfig, run, args, description=__doc__)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

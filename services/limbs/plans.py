@@ -1,0 +1,157 @@
+"""One goal → each limb's whole reference trajectory, computed once when the goal arrives.
+
+``human_like`` follows the human model (:class:`~services.motion.human_model.HumanMotionModel`):
+neck and torso joints from its head and torso orientations (the iCub joint map), the wrist path
+mapped into the iCub's workspace by equal normalised coordinates and followed by the 7 arm joints
+(IK with the torso moving as the model says), the eyes on the fixations sampled from its gaze
+chain, joined by main-sequence saccades.
+
+``minimum_jerk`` is the baseline, as iKin does it: only the final wrist point is used, reached by
+a straight minimum-jerk path from the same start; the IK chain includes the torso (so the torso's
+reference is the IK's, the same in the arm and the torso process); the head turns to each
+fixation with iKinGazeCtrl's minimum-jerk neck (0.75 s) and the eyes with its 0.25 s. Both styles
+use the same fixation sequence and duration (the paper keeps the saccades the same).
+
+Every process builds the same plan from the same goal: the computation is deterministic (the
+fixations are drawn from ``np.random.default_rng([goal seed, action index])``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from services.limbs.arm_ik import WristIk
+from services.limbs.gaze_plan import gaze_points
+from services.limbs.kinematics import RobotKinematics
+from services.motion.actions import ALL_ACTIONS, Action
+from services.motion.baseline_model import baseline_demonstration
+from services.motion.gaze_chain import Fixation
+from services.motion.human_model import HumanMotionModel
+from services.motion.icub_joint_map import clip_to_limits, neck_joints, torso_joints
+from services.motion.minimum_jerk import minimum_jerk_path
+from services.motion.scene_geometry import robot_targets
+from services.motion.workspace_map import WorkspaceMap
+from sim.joints import HOME_POSTURE, LIMB_JOINTS
+
+STYLES = ("human_like", "minimum_jerk")
+
+
+@dataclass(frozen=True)
+class ActionPlan:
+    """References of one goal at ``period_s`` from onset, sample ``i`` at ``i · period_s`` [s].
+
+    ``joints_rad``: limb → (n, k) [rad] in :data:`sim.joints.LIMB_JOINTS` order (eyes absent: they
+    follow ``gaze_points_m`` (n, 3) [m, chest frame] through the VOR each tick). ``wrist_m`` (n, 3)
+    [m]: the wrist reference the arm's IK follows; ``ik_error_m`` (n,) [m] what the IK leaves.
+    """
+
+    action: Action
+    style: str
+    period_s: float
+    joints_rad: dict[str, np.ndarray]
+    gaze_points_m: np.ndarray
+    wrist_m: np.ndarray
+    ik_error_m: np.ndarray
+    fixations: tuple[Fixation, ...]
+    clipped: tuple[str, ...] = field(default=())
+
+    @property
+    def n_samples(self) -> int:
+        return len(self.gaze_points_m)
+
+    @property
+    def duration_s(self) -> float:
+        return (self.n_samples - 1) * self.period_s
+
+
+class MotionPlanner:
+    """Builds :class:`ActionPlan` s from a fitted human model on the iCub's kinematics."""
+
+    def __init__(self, human_model: HumanMotionModel, kinematics: RobotKinematics, period_s: float = 0.005) -> None:
+        self.human_model = human_model
+        self.kinematics = kinematics
+        self.period_s = period_s
+        self.workspace = WorkspaceMap()
+        kinematics.reset()
+        origin, _ = kinematics.eyes_frame_chest()
+        self.eyes_at_rest_m = origin
+        arm, torso = LIMB_JOINTS["right_arm"], LIMB_JOINTS["torso"]
+        self.arm_ik = WristIk(kinematics, arm)
+        self.chain_ik = WristIk(kinematics, arm + torso)
+        self.reach_ik = WristIk(kinematics, arm + torso, rest_gain=0.0, max_iterations=300)
+        self._cached = lru_cache(maxsize=16)(self._plan)
+
+    def fixations(self, action: Action, seed: int) -> tuple[Fixation, ...]:
+        """The fixation sequence of a goal: sampled from the model's gaze chain of the action's kind."""
+        duration = self.human_model.action_model(action).duration_s
+        chain = self.human_model.gaze_chains_[action.kind]
+        rng = np.random.default_rng([seed, ALL_ACTIONS.index(action)])
+        return tuple(chain.sample(duration, rng))
+
+    def plan(
+        self, action: Action, style: str, seed: int = 0, wrist_goal_m: tuple[float, float, float] | None = None
+    ) -> ActionPlan:
+        """The plan of one goal (cached). ``wrist_goal_m`` (chest frame [m]) replaces the action's
+        final wrist point; only the baseline takes one (it is all iKin is given)."""
+        if style not in STYLES:
+            raise ValueError(f"style {style!r} is not one of {list(STYLES)}")
+        if wrist_goal_m is not None and style != "minimum_jerk":
+            raise ValueError(
+                "a wrist point is a goal for the minimum_jerk baseline only: the human-like controller "
+                "follows the model's path to the action's own goal"
+            )
+        return self._cached(action, style, seed, wrist_goal_m)
+
+    def reach_error_m(self, wrist_goal_m: np.ndarray) -> float:
+        """How far [m] the arm and torso together (iKin's chain) stay from ``wrist_goal_m`` (3,) [m]
+        at best, from the home posture and two other starts (0: reachable)."""
+        self.kinematics.reset()
+        arm = LIMB_JOINTS["right_arm"]
+        home = np.array([HOME_POSTURE.get(j, 0.0) for j in arm] + [0.0, 0.0, 0.0])
+        lo, hi = self.kinematics.limits(arm + LIMB_JOINTS["torso"])
+        starts = [home, 0.5 * (lo + hi), lo + 0.25 * (hi - lo)]
+        best = min(self.reach_ik.solve(np.asarray(wrist_goal_m, float), q).error_m for q in starts)
+        self.kinematics.reset()
+        return best
+
+    def _plan(
+        self, action: Action, style: str, seed: int, wrist_goal_m: tuple[float, float, float] | None
+    ) -> ActionPlan:
+        human = self.human_model.trajectory(action, 1.0 / self.period_s)
+        t = human.time_s
+        fixations = self.fixations(action, seed)
+        targets = robot_targets(action)
+        wrist_human = self.workspace.human_to_robot(human.wrist_m)
+        arm, torso_names = LIMB_JOINTS["right_arm"], LIMB_JOINTS["torso"]
+        self.kinematics.reset()
+        home_arm = np.array([HOME_POSTURE.get(j, 0.0) for j in arm])
+        if style == "human_like":
+            head, clipped_head = clip_to_limits(LIMB_JOINTS["head"], neck_joints(human.head_xyzw))
+            torso, clipped_torso = clip_to_limits(torso_names, torso_joints(human.torso_xyzw))
+            wrist = wrist_human
+            arm_q, errors = self.arm_ik.track(wrist, home_arm, torso_names, torso)
+        else:
+            duration = float(t[-1])
+            baseline = baseline_demonstration(action, fixations, duration, 1.0 / self.period_s)
+            head, clipped_head = clip_to_limits(LIMB_JOINTS["head"], neck_joints(baseline.head_xyzw[: len(t)]))
+            clipped_torso = []
+            goal = targets.wrist_goal_m if wrist_goal_m is None else np.asarray(wrist_goal_m, float)
+            wrist = minimum_jerk_path(wrist_human[0], goal, t, duration)
+            chain_q, errors = self.chain_ik.track(wrist, np.concatenate([home_arm, np.zeros(3)]))
+            arm_q, torso = chain_q[:, : len(arm)], chain_q[:, len(arm) :]
+        self.kinematics.reset()
+        points = gaze_points(fixations, targets, t, self.eyes_at_rest_m, style)
+        return ActionPlan(
+            action=action,
+            style=style,
+            period_s=self.period_s,
+            joints_rad={"head": head, "torso": torso, "right_arm": arm_q},
+            gaze_points_m=points,
+            wrist_m=wrist,
+            ik_error_m=errors,
+            fixations=fixations,
+            clipped=tuple(clipped_head) + tuple(clipped_torso),
+        )
