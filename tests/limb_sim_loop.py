@@ -33,10 +33,13 @@ class LoopRecord:
 
 
 def run_goal(planner: MotionPlanner, action: str, side: str, style: str, lead_in_s: float = 0.5,
-             after_s: float = 0.2, seed: int = 0, delay_s: float = 0.005) -> LoopRecord:  # fmt: skip
+             after_s: float = 0.2, seed: int = 0, delay_s: float = 0.005, lag_compensation: bool = True) -> LoopRecord:  # fmt: skip
     sim = Simulation(SceneConfig.at(L.ACTOR_STANCE, base_mode="planar"))
     steps = round(PERIOD_NS * 1e-9 / sim.timestep_s)
     controllers = {limb: LimbController(limb, planner, delay_s=delay_s) for limb in LIMBS}
+    if not lag_compensation:
+        for ctrl in controllers.values():
+            ctrl.time_constants_s = ctrl.time_constants_s * 0.0
     start_ns = round(lead_in_s * 1e9 / PERIOD_NS) * PERIOD_NS
     statuses: list[tuple[str, StatusUpdate]] = []
     times, rows = [], []

@@ -9,7 +9,9 @@ clipping. Step (Wampler 1986; Buss 2004)::
 
 with ``e`` the position error [m], ``J`` (3, k) the site's translational Jacobian over the chain,
 ``λ`` the damping [m], and a null-space pull towards a rest posture (the redundant joints would
-otherwise drift); angles are clipped to the joint limits after each step.
+otherwise drift); angles are clipped to the joint limits after each step, and a joint at a limit
+that the step would push further out is taken out of the chain for that step (so the others make
+up for it instead of the solve stalling against the limit).
 """
 
 from __future__ import annotations
@@ -91,7 +93,6 @@ class WristIk:
             raise ValueError(f"IK target must be a finite point (3,) [m] in the chest frame, got {target!r}")
         q = np.clip(np.asarray(q_init_rad, float).copy(), self._lo, self._hi)
         rest = q.copy() if q_rest_rad is None else np.asarray(q_rest_rad, float)
-        lam2 = self.damping_m**2
         error = np.inf
         for iteration in range(1, self.max_iterations + 1):
             jac = self.jacobian(q)
@@ -99,13 +100,20 @@ class WristIk:
             error = float(np.linalg.norm(e))
             if error < self.tolerance_m:
                 return IkResult(q, error, iteration - 1)
-            jjt = jac @ jac.T
-            step = jac.T @ np.linalg.solve(jjt + lam2 * np.eye(3), e)
-            pinv = jac.T @ np.linalg.solve(jjt + 1e-9 * np.eye(3), np.eye(3))
-            step += (np.eye(len(q)) - pinv @ jac) @ (self.rest_gain * (rest - q))
+            step = self._step(jac, e, rest - q)
+            # joints at a limit that the step pushes further out leave the chain for this step
+            blocked = ((q <= self._lo) & (step < 0)) | ((q >= self._hi) & (step > 0))
+            if np.any(blocked):
+                step = self._step(np.where(blocked[None, :], 0.0, jac), e, np.where(blocked, 0.0, rest - q))
             q = np.clip(q + step, self._lo, self._hi)
         error = float(np.linalg.norm(target - self.position(q)))
         return IkResult(q, error, self.max_iterations)
+
+    def _step(self, jac: np.ndarray, error_m: np.ndarray, to_rest_rad: np.ndarray) -> np.ndarray:
+        jjt = jac @ jac.T
+        step = jac.T @ np.linalg.solve(jjt + self.damping_m**2 * np.eye(3), error_m)
+        pinv = jac.T @ np.linalg.solve(jjt + 1e-9 * np.eye(3), np.eye(3))
+        return step + (np.eye(len(step)) - pinv @ jac) @ (self.rest_gain * to_rest_rad)
 
     def track(
         self,

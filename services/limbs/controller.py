@@ -32,7 +32,7 @@ from schemas.planner import MotionGoal
 from services.limbs.goals import CheckedGoal, GoalRefused, check_goal
 from services.limbs.plans import ActionPlan, MotionPlanner
 from services.limbs.rate_limits import RATE_LIMITS, RateLimiter
-from services.limbs.servo_lead import lead_compensated, servo_time_constants_s
+from services.limbs.servo_lead import lead_compensated, servo_inertia_terms_s2, servo_time_constants_s
 from services.limbs.vor import eye_angles_towards
 from services.motion.minimum_jerk import minimum_jerk_progress
 from sim.joints import HOME_POSTURE, LIMB_JOINTS
@@ -84,6 +84,9 @@ class LimbController:
         self.state_timeout_s = state_timeout_s
         self.joints = LIMB_JOINTS[limb]  # type: ignore[index]
         self.time_constants_s = servo_time_constants_s(self.joints)
+        planner.kinematics.reset()
+        self.inertia_terms_s2 = servo_inertia_terms_s2(planner.kinematics.model, planner.kinematics.data, self.joints)
+        planner.kinematics.reset()
         self.limiter = RateLimiter(RATE_LIMITS[limb], period_s)  # type: ignore[index]
         self.active: _Active | None = None
         self.holding_since_ns: int | None = None
@@ -128,7 +131,9 @@ class LimbController:
             )
         current = self.limiter.position
         commands = (
-            lead_compensated(plan.joints_rad[self.limb], self.period_s, self.time_constants_s, self.delay_s)
+            lead_compensated(
+                plan.joints_rad[self.limb], self.period_s, self.time_constants_s, self.delay_s, self.inertia_terms_s2
+            )
             if self.limb != "eyes"
             else np.zeros((plan.n_samples, 0))
         )
@@ -235,17 +240,32 @@ class LimbController:
             a.last_progress_report = progress
             out.append(StatusUpdate(a.goal.goal_id, "running", progress))
         if self.limb == "eyes":
-            lead = round(self.delay_s / self.period_s)
-            return self._eyes(plan.gaze_points_m[min(index + lead, plan.n_samples - 1)], measured, velocity)
+            return self._eyes_led(plan.gaze_points_m, index, measured, velocity)
         return a.commands[index]
 
-    def _eyes(self, point_m: np.ndarray, measured: dict[str, float], velocity: dict[str, float]) -> np.ndarray:
-        """Eye angles towards ``point_m`` with torso and neck where they will be when the command acts."""
+    def _eyes(
+        self, point_m: np.ndarray, measured: dict[str, float], velocity: dict[str, float], ahead_s: float = 0.0
+    ) -> np.ndarray:
+        """Eye angles towards ``point_m`` with torso and neck where they will be ``ahead_s`` from the
+        measurement (at their measured velocity)."""
         kin = self.planner.kinematics
         names = LIMB_JOINTS["torso"] + LIMB_JOINTS["head"]
-        ahead = self.delay_s + float(self.time_constants_s[0])
-        kin.set_joints(
-            {n: measured.get(n, 0.0) + ahead * velocity.get(n, 0.0) for n in names} | {j: 0.0 for j in self.joints}
-        )
+        head = {n: measured.get(n, 0.0) + ahead_s * velocity.get(n, 0.0) for n in names}
+        kin.set_joints(head | {j: 0.0 for j in self.joints})
         origin, rotation = kin.eyes_frame_chest()
         return eye_angles_towards(point_m, origin, rotation)
+
+    def _eyes_led(
+        self, points_m: np.ndarray, index: int, measured: dict[str, float], velocity: dict[str, float]
+    ) -> np.ndarray:
+        """The eyes' command: the VOR angles at ``delay_s`` ahead, with the servo's lag and inertia
+        inverted on the angles' own velocity and acceleration (central differences over ±1 tick)."""
+        dt, lead = self.period_s, self.delay_s
+        last = len(points_m) - 1
+        angles = [
+            self._eyes(points_m[min(max(index + round(lead / dt) + k, 0), last)], measured, velocity, lead + k * dt)
+            for k in (-1, 0, 1)
+        ]
+        rate = (angles[2] - angles[0]) / (2 * dt)
+        acceleration = (angles[2] - 2 * angles[1] + angles[0]) / dt**2
+        return angles[1] + self.time_constants_s * rate + self.inertia_terms_s2 * acceleration
