@@ -165,6 +165,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] == "placing-giving":  # its own parser: services/experiments/placing_giving.py
+        from services.experiments.placing_giving import main as placing_giving
+
+        return placing_giving(argv[1:])
     args = build_parser().parse_args(argv)
     return int(args.func(args))
 
