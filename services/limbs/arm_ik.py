@@ -39,7 +39,9 @@ class WristIk:
     """DLS IK of ``site`` over ``joints`` on ``kinematics`` (the other joints stay as set there).
 
     Parameters: ``damping_m`` (λ), ``rest_gain`` (k_rest, per iteration), ``tolerance_m`` (stop below
-    this error), ``max_iterations`` per solve.
+    this error), ``max_iterations`` per solve, ``max_step_rad`` (the most a joint moves from one
+    sample of a tracked path to the next: 0.02 rad per 5 ms is 4 rad/s; where the path leaves the
+    reach the solution would otherwise jump between branches).
     """
 
     def __init__(
@@ -51,6 +53,7 @@ class WristIk:
         rest_gain: float = 0.05,
         tolerance_m: float = 1e-5,
         max_iterations: int = 50,
+        max_step_rad: float = 0.02,
     ) -> None:
         if not joints:
             raise ValueError("the IK chain needs at least one joint")
@@ -61,6 +64,7 @@ class WristIk:
         self.rest_gain = rest_gain
         self.tolerance_m = tolerance_m
         self.max_iterations = max_iterations
+        self.max_step_rad = max_step_rad
         self._qadr = kinematics.qpos_address(self.joints)
         self._dof = kinematics.dof_address(self.joints)
         self._lo, self._hi = kinematics.limits(self.joints)
@@ -144,6 +148,9 @@ class WristIk:
             if other_adr is not None and other_path_rad is not None:
                 self.kinematics.data.qpos[other_adr] = other_path_rad[i]
             result = self.solve(point, q, rest)
+            if i > 0 and np.max(np.abs(result.q_rad - q)) > self.max_step_rad:
+                bounded = q + np.clip(result.q_rad - q, -self.max_step_rad, self.max_step_rad)
+                result = IkResult(bounded, float(np.linalg.norm(point - self.position(bounded))), result.iterations)
             q = result.q_rad
             out[i], errors[i] = q, result.error_m
         return out, errors

@@ -17,8 +17,9 @@ looks them up. Its states:
   posture held (the last command repeated) with a ``holding`` status saying why, and a second
   ``holding`` status when the states are back; then it takes goals again.
 
-Every command passes the limb's rate limits (:mod:`services.limbs.rate_limits`), the same for
-both styles. The eyes are computed each tick from the gaze point and the *measured* torso and neck
+Every plan's reference passes the limb's joint velocity and acceleration limits
+(:mod:`services.limbs.rate_limits`), the same for both styles, before the compensation; the
+commands then pass a looser safety clamp. The eyes are computed each tick from the gaze point and the *measured* torso and neck
 (:mod:`services.limbs.vor`), which is the vestibulo-ocular counter-rotation.
 """
 
@@ -31,7 +32,7 @@ import numpy as np
 from schemas.planner import MotionGoal
 from services.limbs.goals import CheckedGoal, GoalRefused, check_goal
 from services.limbs.plans import ActionPlan, MotionPlanner
-from services.limbs.rate_limits import RATE_LIMITS, RateLimiter
+from services.limbs.rate_limits import COMMAND_LIMIT_FACTOR, RATE_LIMITS, JointRateLimits, RateLimiter, limit_path
 from services.limbs.servo_lead import lead_compensated, servo_inertia_terms_s2, servo_time_constants_s
 from services.limbs.vor import eye_angles_towards
 from services.motion.minimum_jerk import minimum_jerk_progress
@@ -87,7 +88,14 @@ class LimbController:
         planner.kinematics.reset()
         self.inertia_terms_s2 = servo_inertia_terms_s2(planner.kinematics.model, planner.kinematics.data, self.joints)
         planner.kinematics.reset()
-        self.limiter = RateLimiter(RATE_LIMITS[limb], period_s)  # type: ignore[index]
+        self.limits = RATE_LIMITS[limb]  # type: ignore[index]
+        self.limiter = RateLimiter(
+            JointRateLimits(
+                self.limits.velocity_radps * COMMAND_LIMIT_FACTOR,
+                self.limits.acceleration_radps2 * COMMAND_LIMIT_FACTOR,
+            ),
+            period_s,
+        )
         self.active: _Active | None = None
         self.holding_since_ns: int | None = None
         self.last_goal_id = ""
@@ -132,7 +140,11 @@ class LimbController:
         current = self.limiter.position
         commands = (
             lead_compensated(
-                plan.joints_rad[self.limb], self.period_s, self.time_constants_s, self.delay_s, self.inertia_terms_s2
+                limit_path(plan.joints_rad[self.limb], self.limits, self.period_s),
+                self.period_s,
+                self.time_constants_s,
+                self.delay_s,
+                self.inertia_terms_s2,
             )
             if self.limb != "eyes"
             else np.zeros((plan.n_samples, 0))

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 
 import numpy as np
+from scipy.signal import butter, sosfiltfilt
 
 from services.limbs.arm_ik import WristIk
 from services.limbs.gaze_plan import gaze_points
@@ -37,6 +38,17 @@ from services.motion.workspace_map import WorkspaceMap
 from sim.joints import HOME_POSTURE, LIMB_JOINTS
 
 STYLES = ("human_like", "minimum_jerk")
+ARM_SMOOTHING_HZ = 10.0
+"""Cut-off of the zero-phase low-pass on the arm's joint path after the IK [Hz]: where the wrist
+path leaves the reach the per-sample solutions chatter between branches; on reachable paths it
+moves the planned wrist by at most 0.9 mm (6 Hz cost 1.5 mm)."""
+
+
+def smooth_joint_path(q_rad: np.ndarray, period_s: float, cutoff_hz: float = ARM_SMOOTHING_HZ) -> np.ndarray:
+    """A joint path (n, k) [rad] sampled every ``period_s`` [s] through a zero-phase 4th-order
+    Butterworth low-pass at ``cutoff_hz`` [Hz] (ends padded by reflection)."""
+    sos = butter(2, cutoff_hz, fs=1.0 / period_s, output="sos")
+    return np.asarray(sosfiltfilt(sos, q_rad, axis=0, padtype="even"))
 
 
 @dataclass(frozen=True)
@@ -117,6 +129,16 @@ class MotionPlanner:
         self.kinematics.reset()
         return best
 
+    def _wrist_errors(self, wrist_m: np.ndarray, torso_rad: np.ndarray, arm_rad: np.ndarray) -> np.ndarray:
+        """Distance (n,) [m] of the wrist, by forward kinematics of the planned joints, from ``wrist_m`` (n, 3)."""
+        names = LIMB_JOINTS["torso"] + LIMB_JOINTS["right_arm"]
+        joints = np.hstack([torso_rad, arm_rad])
+        out = np.empty(len(wrist_m))
+        for i in range(len(wrist_m)):
+            self.kinematics.set_joints(dict(zip(names, joints[i], strict=True)))
+            out[i] = np.linalg.norm(self.kinematics.site_position_chest() - wrist_m[i])
+        return out
+
     def _plan(
         self, action: Action, style: str, seed: int, wrist_goal_m: tuple[float, float, float] | None
     ) -> ActionPlan:
@@ -132,7 +154,7 @@ class MotionPlanner:
             head, clipped_head = clip_to_limits(LIMB_JOINTS["head"], neck_joints(human.head_xyzw))
             torso, clipped_torso = clip_to_limits(torso_names, torso_joints(human.torso_xyzw))
             wrist = wrist_human
-            arm_q, errors = self.arm_ik.track(wrist, home_arm, torso_names, torso)
+            arm_q, _ = self.arm_ik.track(wrist, home_arm, torso_names, torso)
         else:
             duration = float(t[-1])
             baseline = baseline_demonstration(action, fixations, duration, 1.0 / self.period_s)
@@ -140,8 +162,12 @@ class MotionPlanner:
             clipped_torso = []
             goal = targets.wrist_goal_m if wrist_goal_m is None else np.asarray(wrist_goal_m, float)
             wrist = minimum_jerk_path(wrist_human[0], goal, t, duration)
-            chain_q, errors = self.chain_ik.track(wrist, np.concatenate([home_arm, np.zeros(3)]))
+            chain_q, _ = self.chain_ik.track(wrist, np.concatenate([home_arm, np.zeros(3)]))
+            chain_q = smooth_joint_path(chain_q, self.period_s)
             arm_q, torso = chain_q[:, : len(arm)], chain_q[:, len(arm) :]
+        if style == "human_like":
+            arm_q = smooth_joint_path(arm_q, self.period_s)
+        errors = self._wrist_errors(wrist, torso, arm_q)
         self.kinematics.reset()
         points = gaze_points(fixations, targets, t, self.eyes_at_rest_m, style)
         return ActionPlan(

@@ -30,13 +30,17 @@ class JointRateLimits:
 
 
 RATE_LIMITS: dict[LimbGroup, JointRateLimits] = {
-    "eyes": JointRateLimits(velocity_radps=12.0, acceleration_radps2=600.0),
-    "head": JointRateLimits(velocity_radps=4.0, acceleration_radps2=60.0),
-    "torso": JointRateLimits(velocity_radps=2.0, acceleration_radps2=30.0),
-    "right_arm": JointRateLimits(velocity_radps=4.0, acceleration_radps2=60.0),
+    "eyes": JointRateLimits(velocity_radps=15.0, acceleration_radps2=3000.0),
+    "head": JointRateLimits(velocity_radps=6.0, acceleration_radps2=600.0),
+    "torso": JointRateLimits(velocity_radps=3.0, acceleration_radps2=300.0),
+    "right_arm": JointRateLimits(velocity_radps=6.0, acceleration_radps2=600.0),
 }
-"""Limits per limb, chosen above what the human model asks of each (so they bind only on jumps:
-a goal that starts far from the current posture, a pre-empted goal) and within the iCub's."""
+"""Limits per limb on the joints' *reference* motion (what the joint is to do), applied to each plan
+before the servo-lag compensation (:func:`limit_path`); the compensated commands then pass a
+safety clamp :data:`COMMAND_LIMIT_FACTOR` times looser (the lead adds the reference's velocity and
+acceleration, so a command legitimately moves faster than its joint)."""
+
+COMMAND_LIMIT_FACTOR = 10.0
 
 
 class RateLimiter:
@@ -72,3 +76,11 @@ class RateLimiter:
         self._position = self._position + velocity * dt
         self._velocity = velocity
         return self._position.copy()
+
+
+def limit_path(reference_rad: np.ndarray, limits: JointRateLimits, period_s: float) -> np.ndarray:
+    """A reference path (n, k) [rad] sampled every ``period_s`` [s] within ``limits``, from its first sample."""
+    ref = np.asarray(reference_rad, float)
+    limiter = RateLimiter(limits, period_s)
+    limiter.reset(ref[0])
+    return np.array([limiter.step(q) for q in ref])
