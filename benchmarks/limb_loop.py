@@ -7,7 +7,9 @@ From the recording:
 
 - ``deadline_miss_rate``: the fraction of the sim's 200 Hz ticks (``sim/clock``) for which a limb
   sent no command answering that tick's joint states (all four limbs pooled); ``planning_misses``
-  counts those within 1 s after a goal arrived (the plan is computed in the tick that takes it);
+  counts those within 1 s after a goal arrived (the plan is computed in the tick that takes it),
+  ``misses_answered_with_the_previous_state`` those where a command went out on the tick but
+  answered the joint states of the tick before;
 - ``period_jitter_us_p99``: p99 of ``|gap − 5 ms|`` between consecutive commands of one limb as
   the recorder received them (wall clock) [µs];
 
@@ -99,7 +101,7 @@ def loop_figures(model_path: Path, seconds: float, out_dir: Path) -> dict[str, o
     clock_stamps: list[int] = []
     answered: dict[str, set[int]] = {g: set() for g in GROUP_OF_LIMB.values()}
     arrivals: dict[str, list[int]] = {g: [] for g in GROUP_OF_LIMB.values()}
-    for r in read_recording(outcome.recording, {"sim/clock", "cmd/joints/{group}"}):
+    for r in read_recording(outcome.recording, types=(Clock, JointCommand)):
         if isinstance(r.message, Clock):
             clock_stamps.append(r.message.header.stamp_ns)
         elif isinstance(r.message, JointCommand):
@@ -107,17 +109,20 @@ def loop_figures(model_path: Path, seconds: float, out_dir: Path) -> dict[str, o
             arrivals[r.message.group].append(r.log_time_ns)
     ticks = [t for t in clock_stamps if 1e9 <= t <= clock_stamps[-1] - 1e8]  # after start-up, before the end
     goal_windows = [(2.0 + 3.5 * k - 1.0, 2.0 + 3.5 * k) for k in range(len(sent))]
-    misses = planning = 0
+    misses = planning = stale = 0
     for stamps in answered.values():
         for t in ticks:
             if t not in stamps:
                 misses += 1
                 planning += any(a <= t * 1e-9 <= b for a, b in goal_windows)
+                stale += (t - 5_000_000) in stamps
+    # a tick answered with the previous tick's state (the clock overtook the joint states) counts as a miss
     gaps = np.concatenate([np.abs(np.diff(np.sort(a)) - 5_000_000) / 1e3 for a in arrivals.values() if len(a) > 2])
     return {
         "ticks": len(ticks) * len(answered),
         "deadline_misses": misses,
         "planning_misses": planning,
+        "misses_answered_with_the_previous_state": stale,
         "deadline_miss_rate": misses / max(1, len(ticks) * len(answered)),
         "period_jitter_us_p50": round(float(np.percentile(gaps, 50)), 1),
         "period_jitter_us_p99": round(float(np.percentile(gaps, 99)), 1),
@@ -132,11 +137,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=25.0, help="sim seconds of the real-time run")
     parser.add_argument("--trials", type=int, default=10)
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--keep", type=Path, default=None, help="keep the run's recording and logs in this directory")
     args = parser.parse_args(argv)
     model = HumanMotionModel().fit(generate_demonstrations(args.trials, seed=0))
     with tempfile.TemporaryDirectory() as tmp:
         model_path = save_model(Path(tmp) / "human_motion.npz", model)
-        results = {**ik_figures(model), **loop_figures(model_path, args.seconds, Path(tmp))}
+        results = {**ik_figures(model), **loop_figures(model_path, args.seconds, args.keep or Path(tmp))}
     print(f"{'figure':28s} value")
     for key, value in results.items():
         print(f"{key:28s} {value}")

@@ -30,13 +30,11 @@ def test_one_action_through_the_lockstep_stack(tmp_path: Path) -> None:
     model = HumanMotionModel().fit(generate_demonstrations(4, seed=0))
     model_path = save_model(tmp_path / "human_motion.npz", model)
     recording = run(args, model_path, schedule([Action("give", "right")], ["human_like"], 3.0))
-    statuses = [r.message for r in read_recording(recording, {"motion/status/{limb}"})]
+    statuses = [r.message for r in read_recording(recording, types=(MotionStatus,))]
     ends = {(s.limb, s.state) for s in statuses if isinstance(s, MotionStatus) and s.state != "running"}
     assert {(limb, "succeeded") for limb in ("eyes", "head", "torso", "right_arm")} <= ends, ends
     groups = {
-        r.message.group
-        for r in read_recording(recording, {"cmd/joints/{group}"})
-        if isinstance(r.message, JointCommand)
+        r.message.group for r in read_recording(recording, types=(JointCommand,)) if isinstance(r.message, JointCommand)
     }
     assert groups == {"eyes", "head", "torso", "right_arm"}
     kinematics = RobotKinematics()

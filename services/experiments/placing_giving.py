@@ -142,7 +142,7 @@ def movements(recording: Path, planner: MotionPlanner) -> tuple[list[Movement], 
     goals: dict[str, MotionGoal] = {}
     ends: dict[str, list[str]] = {}
     stamps, rows, names = [], [], None
-    for r in read_recording(recording, {"sim/joint_states", "motion/goal/{limb}", "motion/status/{limb}"}):
+    for r in read_recording(recording, types=(JointState, MotionGoal, MotionStatus)):
         m = r.message
         if isinstance(m, JointState):
             names = names or m.name
