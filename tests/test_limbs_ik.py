@@ -72,3 +72,16 @@ def test_ik_refuses_bad_targets_and_chains() -> None:
         ik.solve(np.array([np.nan, 0.0, 0.0]), np.zeros(7))
     with pytest.raises(ValueError, match=r"shape \(n, 3\)"):
         ik.track(np.zeros((4, 2)), np.zeros(7))
+
+
+def test_a_limbs_plan_is_its_part_of_the_whole_plan() -> None:
+    """Each process computes only its limb's part; the parts equal the whole plan's."""
+    p = planner()
+    action = Action("give", "left")
+    for style in ("human_like", "minimum_jerk"):
+        whole = p.plan(action, style)
+        for limb in ("head", "torso", "right_arm"):
+            part = p.plan(action, style, limb=limb)
+            np.testing.assert_array_equal(part.joints_rad[limb], whole.joints_rad[limb])
+        np.testing.assert_array_equal(p.plan(action, style, limb="eyes").gaze_points_m, whole.gaze_points_m)
+        assert "right_arm" not in p.plan(action, style, limb="head").joints_rad

@@ -55,7 +55,8 @@ def smooth_joint_path(q_rad: np.ndarray, period_s: float, cutoff_hz: float = ARM
 class ActionPlan:
     """References of one goal at ``period_s`` from onset, sample ``i`` at ``i · period_s`` [s].
 
-    ``joints_rad``: limb → (n, k) [rad] in :data:`sim.joints.LIMB_JOINTS` order (eyes absent: they
+    ``joints_rad``: limb → (n, k) [rad] in :data:`sim.joints.LIMB_JOINTS` order, for the limbs the
+    plan was built for (see :meth:`MotionPlanner.plan`'s ``limb``; eyes never: they
     follow ``gaze_points_m`` (n, 3) [m, chest frame] through the VOR each tick). ``wrist_m`` (n, 3)
     [m]: the wrist reference the arm's IK follows; ``ik_error_m`` (n,) [m] what the IK leaves.
     """
@@ -106,10 +107,18 @@ class MotionPlanner:
         return tuple(chain.sample(duration, rng))
 
     def plan(
-        self, action: Action, style: str, seed: int = 0, wrist_goal_m: tuple[float, float, float] | None = None
+        self,
+        action: Action,
+        style: str,
+        seed: int = 0,
+        wrist_goal_m: tuple[float, float, float] | None = None,
+        limb: str | None = None,
     ) -> ActionPlan:
         """The plan of one goal (cached). ``wrist_goal_m`` (chest frame [m]) replaces the action's
-        final wrist point; only the baseline takes one (it is all iKin is given)."""
+        final wrist point; only the baseline takes one (it is all iKin is given). ``limb`` (one of
+        eyes, head, torso, right_arm) computes only what that limb needs: the arm's IK is skipped
+        for the eyes and the head, and for the human-like torso (``joints_rad`` then lacks it and
+        ``ik_error_m`` is NaN)."""
         if style not in STYLES:
             raise ValueError(f"style {style!r} is not one of {list(STYLES)}")
         if wrist_goal_m is not None and style != "minimum_jerk":
@@ -117,7 +126,7 @@ class MotionPlanner:
                 "a wrist point is a goal for the minimum_jerk baseline only: the human-like controller "
                 "follows the model's path to the action's own goal"
             )
-        return self._cached(action, style, seed, wrist_goal_m)
+        return self._cached(action, style, seed, wrist_goal_m, limb)
 
     def reach_error_m(self, wrist_goal_m: np.ndarray) -> float:
         """How far [m] the arm and torso together (iKin's chain) stay from ``wrist_goal_m`` (3,) [m]
@@ -142,7 +151,7 @@ class MotionPlanner:
         return out
 
     def _plan(
-        self, action: Action, style: str, seed: int, wrist_goal_m: tuple[float, float, float] | None
+        self, action: Action, style: str, seed: int, wrist_goal_m: tuple[float, float, float] | None, limb: str | None
     ) -> ActionPlan:
         human = self.human_model.trajectory(action, 1.0 / self.period_s)
         t = human.time_s
@@ -156,7 +165,7 @@ class MotionPlanner:
             head, clipped_head = clip_to_limits(LIMB_JOINTS["head"], neck_joints(human.head_xyzw))
             torso, clipped_torso = clip_to_limits(torso_names, torso_joints(human.torso_xyzw))
             wrist = wrist_human
-            arm_q, _ = self.arm_ik.track(wrist, home_arm, torso_names, torso)
+            arm_q = self.arm_ik.track(wrist, home_arm, torso_names, torso)[0] if limb in (None, "right_arm") else None
         else:
             duration = float(t[-1])
             baseline = baseline_demonstration(action, fixations, duration, 1.0 / self.period_s)
@@ -164,19 +173,27 @@ class MotionPlanner:
             clipped_torso = []
             goal = targets.wrist_goal_m if wrist_goal_m is None else np.asarray(wrist_goal_m, float)
             wrist = minimum_jerk_path(wrist_human[0], goal, t, duration)
-            chain_q, _ = self.chain_ik.track(wrist, np.concatenate([home_arm, np.zeros(3)]))
-            chain_q = smooth_joint_path(chain_q, self.period_s)
-            arm_q, torso = chain_q[:, : len(arm)], chain_q[:, len(arm) :]
-        if style == "human_like":
+            if limb in (None, "right_arm", "torso"):
+                chain_q, _ = self.chain_ik.track(wrist, np.concatenate([home_arm, np.zeros(3)]))
+                chain_q = smooth_joint_path(chain_q, self.period_s)
+                arm_q, torso = chain_q[:, : len(arm)], chain_q[:, len(arm) :]
+            else:
+                arm_q, torso = None, None
+        if style == "human_like" and arm_q is not None:
             arm_q = smooth_joint_path(arm_q, self.period_s)
-        errors = self._wrist_errors(wrist, torso, arm_q)
+        errors = np.full(len(t), np.nan)
+        if arm_q is not None and torso is not None:
+            errors = self._wrist_errors(wrist, torso, arm_q)
         self.kinematics.reset()
+        joints = {"head": head}
+        joints |= {"torso": torso} if torso is not None else {}
+        joints |= {"right_arm": arm_q} if arm_q is not None else {}
         points = gaze_points(fixations, targets, t, self.eyes_at_rest_m, style)
         return ActionPlan(
             action=action,
             style=style,
             period_s=self.period_s,
-            joints_rad={"head": head, "torso": torso, "right_arm": arm_q},
+            joints_rad=joints,
             gaze_points_m=points,
             wrist_m=wrist,
             ik_error_m=errors,
