@@ -38,6 +38,10 @@ class MotionGoal(Stamped):
     start_time_ns: Annotated[int, Field(ge=0)] | None = None
     """Common start time [ns of sim time]: every limb of one goal starts its trajectory at this
     instant (``None``: at the controller's next tick). A start already past is refused."""
+    seat_bearing_rad: float | None = None
+    """Beyond the paper: the partner's seat bearing from the table centre [rad], positive to the
+    actor's left, anywhere on the arc between S3 and S1 (``None``: the seat of ``side``). Human-like
+    controllers with a task-conditioned model only."""
     seed: Annotated[int, Field(ge=0)] = 0
     """Seeds whatever the goal samples (the fixation sequence of the gaze chain); the same for
     every limb of one goal, so eyes and head agree on where to look."""

@@ -9,14 +9,19 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
-from limb_fixtures import human_model, planner
+from limb_fixtures import human_model, kinematics, planner
 
 from schemas.base import Header, Pose, Vector3
 from schemas.planner import MotionGoal, MotionStatus
 from schemas.robot import Clock, JointCommand, JointState
 from services.limbs.controller import LimbController
 from services.limbs.main import LimbConfig, run
+from services.limbs.plans import MotionPlanner
 from services.memory_bus import MemoryBus, MemoryNetwork
+from services.motion.actions import Action
+from services.motion.demonstrations.generator import generate_demonstrations
+from services.motion.scene_geometry import robot_targets
+from services.motion.task_conditioned import TaskConditionedModel
 from sim.joints import ALL_JOINTS, HOME_POSTURE
 
 MS = 1_000_000
@@ -171,3 +176,25 @@ def test_the_service_loop_reports_on_the_bus(stack: _Stack) -> None:
     stack.tick(100 * MS)
     assert stack.wait(lambda: any("are back" in s.detail for s in stack.statuses))
     assert all(c.position == [0.0, 0.0, 0.0] for c in stack.commands)  # held at home throughout
+
+
+def test_a_seat_between_the_demonstrated_ones() -> None:
+    """Beyond the paper: a goal at a seat bearing on the arc runs the task-conditioned model; off the
+    arc, for the baseline, or without the model, it is refused saying why."""
+    demos = generate_demonstrations(4, seed=0)
+    conditioned = {"give": TaskConditionedModel("give").fit(demos)}
+    p = MotionPlanner(human_model(), kinematics(), conditioned=conditioned)
+    ctrl = LimbController("right_arm", p)
+    ctrl.step(0, _measured(), 0)
+    (accepted,) = ctrl.on_goal(_goal("right_arm", seat_bearing_rad=-0.65), 0)
+    assert accepted.state == "accepted", accepted.detail
+    plan = p.plan(Action("give", "right"), "human_like", seat_bearing_rad=-0.65)
+    goal = robot_targets(Action("give", "right"), seat_bearing_rad=-0.65).wrist_goal_m
+    assert np.linalg.norm(plan.wrist_m[-1] - goal) < 0.01
+    for goal_msg, message in (
+        (_goal("right_arm", "g2", seat_bearing_rad=2.0), "off the arc of seats"),
+        (_goal("right_arm", "g3", seat_bearing_rad=0.3, style="minimum_jerk"), "for style 'human_like' only"),
+        (_goal("right_arm", "g4", seat_bearing_rad=0.3, action="place"), "no task-conditioned model of 'place'"),
+    ):
+        (update,) = ctrl.on_goal(goal_msg, 0)
+        assert update.state == "refused" and message in update.detail, update.detail

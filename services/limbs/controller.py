@@ -122,7 +122,17 @@ class LimbController:
                         f"arm and torso together stay {100 * error:.1f} cm from it (tolerance "
                         f"{100 * REACH_TOLERANCE_M:.0f} cm)"
                     )
-            plan = self.planner.plan(checked.action, checked.style, checked.seed, checked.wrist_goal_m, self.limb)
+            try:
+                plan = self.planner.plan(
+                    checked.action,
+                    checked.style,
+                    checked.seed,
+                    checked.wrist_goal_m,
+                    self.limb,
+                    checked.seat_bearing_rad,
+                )
+            except ValueError as exc:  # a seat off the arc, no conditioned model
+                raise GoalRefused(str(exc)) from None
         except GoalRefused as exc:
             running = (
                 f"; goal {self.active.goal.goal_id!r} continues" if self.active is not None else "; holding posture"

@@ -30,6 +30,7 @@ class CheckedGoal:
     start_ns: int
     seed: int
     wrist_goal_m: tuple[float, float, float] | None
+    seat_bearing_rad: float | None = None
 
 
 def check_goal(goal: MotionGoal, limb: str, now_ns: int) -> CheckedGoal:
@@ -58,4 +59,7 @@ def check_goal(goal: MotionGoal, limb: str, now_ns: int) -> CheckedGoal:
         wrist_goal = (p.x, p.y, p.z)
         if not np.all(np.isfinite(wrist_goal)):
             raise GoalRefused(f"goal pose position {wrist_goal} is not finite")
-    return CheckedGoal(goal.goal_id, Action(goal.action, goal.side), goal.style, start_ns, goal.seed, wrist_goal)  # type: ignore[arg-type]
+    if goal.seat_bearing_rad is not None and goal.style != "human_like":
+        raise GoalRefused("a seat bearing is a goal for style 'human_like' only (the task-conditioned model)")
+    action = Action(goal.action, goal.side)  # type: ignore[arg-type]
+    return CheckedGoal(goal.goal_id, action, goal.style, start_ns, goal.seed, wrist_goal, goal.seat_bearing_rad)

@@ -25,9 +25,11 @@ from services.bus_api import Bus
 from services.limbs.controller import LimbController
 from services.limbs.kinematics import RobotKinematics
 from services.limbs.plans import MotionPlanner
+from services.motion.actions import ACTION_KINDS
 from services.motion.demonstrations.generator import generate_demonstrations
 from services.motion.human_model import HumanMotionModel
 from services.motion.model_file import load_model
+from services.motion.task_conditioned import TaskConditionedModel
 from services.runtime import service_main
 from services.ticks import ticks
 
@@ -47,6 +49,10 @@ class LimbConfig(BaseModel):
     period_s: float = Field(default=0.005, gt=0, description="loop period [s of sim time]")
     delay_s: float = Field(default=0.005, ge=0, le=0.05, description="command-to-servo delay compensated [s]")
     state_timeout_s: float = Field(default=0.05, gt=0, description="joint states older than this: hold [s]")
+    conditioned: bool = Field(
+        default=False,
+        description="also fit the task-conditioned models (goals at any seat bearing) on --trials generated demonstrations",
+    )
 
     @field_validator("limb")
     @classmethod
@@ -64,7 +70,11 @@ def human_model(cfg: LimbConfig) -> HumanMotionModel:
 
 
 def controller_for(cfg: LimbConfig, model: HumanMotionModel | None = None) -> LimbController:
-    planner = MotionPlanner(model or human_model(cfg), RobotKinematics(), cfg.period_s)
+    conditioned: dict[str, TaskConditionedModel] = {}
+    if cfg.conditioned:
+        demos = generate_demonstrations(cfg.trials, seed=cfg.seed)
+        conditioned = {str(kind): TaskConditionedModel(kind).fit(demos) for kind in ACTION_KINDS}
+    planner = MotionPlanner(model or human_model(cfg), RobotKinematics(), cfg.period_s, conditioned)
     return LimbController(GROUP_OF_LIMB[cfg.limb], planner, cfg.period_s, cfg.delay_s, cfg.state_timeout_s)
 
 

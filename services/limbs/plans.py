@@ -34,6 +34,7 @@ from services.motion.human_model import HumanMotionModel
 from services.motion.icub_joint_map import clip_to_limits, neck_joints, torso_joints
 from services.motion.minimum_jerk import minimum_jerk_path
 from services.motion.scene_geometry import robot_targets
+from services.motion.task_conditioned import TaskConditionedModel
 from services.motion.workspace_map import WorkspaceMap
 from sim.joints import HOME_POSTURE, LIMB_JOINTS
 
@@ -83,8 +84,16 @@ class ActionPlan:
 class MotionPlanner:
     """Builds :class:`ActionPlan` s from a fitted human model on the iCub's kinematics."""
 
-    def __init__(self, human_model: HumanMotionModel, kinematics: RobotKinematics, period_s: float = 0.005) -> None:
+    def __init__(
+        self,
+        human_model: HumanMotionModel,
+        kinematics: RobotKinematics,
+        period_s: float = 0.005,
+        conditioned: dict[str, TaskConditionedModel] | None = None,
+    ) -> None:
         self.human_model = human_model
+        self.conditioned = conditioned or {}
+        """Action kind → task-conditioned model, for goals at any seat bearing (beyond the paper)."""
         self.kinematics = kinematics
         self.period_s = period_s
         self.workspace = WorkspaceMap()
@@ -99,9 +108,10 @@ class MotionPlanner:
         self.reach_ik = WristIk(kinematics, arm + torso, rest_gain=0.0, max_iterations=300)
         self._cached = lru_cache(maxsize=16)(self._plan)
 
-    def fixations(self, action: Action, seed: int) -> tuple[Fixation, ...]:
-        """The fixation sequence of a goal: sampled from the model's gaze chain of the action's kind."""
-        duration = self.human_model.action_model(action).duration_s
+    def fixations(self, action: Action, seed: int, duration_s: float | None = None) -> tuple[Fixation, ...]:
+        """The fixation sequence of a goal: sampled from the model's gaze chain of the action's kind
+        over ``duration_s`` [s] (default: the action's)."""
+        duration = self.human_model.action_model(action).duration_s if duration_s is None else duration_s
         chain = self.human_model.gaze_chains_[action.kind]
         rng = np.random.default_rng([seed, ALL_ACTIONS.index(action)])
         return tuple(chain.sample(duration, rng))
@@ -113,12 +123,14 @@ class MotionPlanner:
         seed: int = 0,
         wrist_goal_m: tuple[float, float, float] | None = None,
         limb: str | None = None,
+        seat_bearing_rad: float | None = None,
     ) -> ActionPlan:
         """The plan of one goal (cached). ``wrist_goal_m`` (chest frame [m]) replaces the action's
         final wrist point; only the baseline takes one (it is all iKin is given). ``limb`` (one of
         eyes, head, torso, right_arm) computes only what that limb needs: the arm's IK is skipped
         for the eyes and the head, and for the human-like torso (``joints_rad`` then lacks it and
-        ``ik_error_m`` is NaN)."""
+        ``ik_error_m`` is NaN). ``seat_bearing_rad`` (human-like only) serves a partner anywhere on
+        the arc through the task-conditioned model."""
         if style not in STYLES:
             raise ValueError(f"style {style!r} is not one of {list(STYLES)}")
         if wrist_goal_m is not None and style != "minimum_jerk":
@@ -126,7 +138,15 @@ class MotionPlanner:
                 "a wrist point is a goal for the minimum_jerk baseline only: the human-like controller "
                 "follows the model's path to the action's own goal"
             )
-        return self._cached(action, style, seed, wrist_goal_m, limb)
+        if seat_bearing_rad is not None:
+            if style != "human_like":
+                raise ValueError("a seat bearing is a goal for the human-like style only")
+            if action.kind not in self.conditioned:
+                raise ValueError(
+                    f"no task-conditioned model of {action.kind!r}: start the controller with --conditioned"
+                )
+            robot_targets(action, seat_bearing_rad)  # refuses a bearing off the arc, saying so
+        return self._cached(action, style, seed, wrist_goal_m, limb, seat_bearing_rad)
 
     def reach_error_m(self, wrist_goal_m: np.ndarray) -> float:
         """How far [m] the arm and torso together (iKin's chain) stay from ``wrist_goal_m`` (3,) [m]
@@ -151,12 +171,22 @@ class MotionPlanner:
         return out
 
     def _plan(
-        self, action: Action, style: str, seed: int, wrist_goal_m: tuple[float, float, float] | None, limb: str | None
+        self,
+        action: Action,
+        style: str,
+        seed: int,
+        wrist_goal_m: tuple[float, float, float] | None,
+        limb: str | None,
+        seat_bearing_rad: float | None = None,
     ) -> ActionPlan:
-        human = self.human_model.trajectory(action, 1.0 / self.period_s)
+        if seat_bearing_rad is None:
+            human = self.human_model.trajectory(action, 1.0 / self.period_s)
+            fixations = self.fixations(action, seed)
+        else:
+            human = self.conditioned[action.kind].trajectory(seat_bearing_rad, 1.0 / self.period_s)  # type: ignore[assignment]
+            fixations = self.fixations(action, seed, float(human.time_s[-1]))
         t = human.time_s
-        fixations = self.fixations(action, seed)
-        targets = robot_targets(action)
+        targets = robot_targets(action, seat_bearing_rad)
         wrist_human = self.workspace.human_to_robot(human.wrist_m)
         arm, torso_names = LIMB_JOINTS["right_arm"], LIMB_JOINTS["torso"]
         self.kinematics.reset()
