@@ -26,6 +26,8 @@ import numpy as np
 from schemas.planner import MotionGoal, MotionStatus
 from schemas.robot import JointState
 from services.experiments.harness import RunContext, RunFailed, RunSpec, read_recording, run_stack, service
+from services.experiments.placing_giving_generalisation import SEATS, goal_id
+from services.experiments.placing_giving_generalisation import score as score_generalisation
 from services.experiments.placing_giving_scores import (
     RATE_HZ,
     STYLE_KEYS,
@@ -34,29 +36,23 @@ from services.experiments.placing_giving_scores import (
     legibility,
     observation_of,
     score_movement,
+    verdicts,
     wrist_path,
 )
 from services.limbs.kinematics import RobotKinematics
 from services.limbs.main import GROUP_OF_LIMB
 from services.limbs.plans import MotionPlanner
-from services.motion.actions import ALL_ACTIONS, Action
+from services.motion.actions import ACTION_KINDS, ALL_ACTIONS, Action
 from services.motion.demonstrations.generator import generate_demonstrations
 from services.motion.human_model import HumanMotionModel
 from services.motion.model_file import load_model, save_model
 from services.motion.observer import ActionObserver
+from services.motion.task_conditioned import TaskConditionedModel
 from sim import layout as L
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_DIR = REPO / "recordings" / "experiments" / "placing_giving"
 LIMB_SERVICES = tuple(GROUP_OF_LIMB)
-TARGETS = {
-    "table1_human_like_max": 0.05,
-    "rms_head_deg": 2.0,
-    "rms_torso_deg": 1.0,
-    "wrist_path_error": 0.05,
-    "final_wrist_between_controllers_m": 0.01,
-    "legibility_at_40pct": 0.9,
-}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -72,32 +68,46 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--lead-s", type=float, default=1.5, help="goals are sent this long before their start [s]")
     p.add_argument("--rescore", help="score this recording (and OUT's model file) instead of running")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument(
+        "--no-generalisation", action="store_true", help="skip the goals at seats between the demonstrated ones"
+    )
     return p
 
 
-def schedule(actions: list[Action], styles: list[str], spacing_s: float) -> list[tuple[str, Action, str, float]]:
-    """(goal id, action, style, start [s of sim time]) for every action by every style, in order."""
-    out = []
+Scheduled = tuple[str, Action, str, float, float | None]
+"""(goal id, action, style, start [s of sim time], seat bearing [rad] or None)."""
+
+
+def schedule(
+    actions: list[Action], styles: list[str], spacing_s: float, generalisation: bool = False
+) -> list[Scheduled]:
+    """Every action by every style, in order, then (``generalisation``) the human-like goals at the
+    seats between the demonstrated ones."""
+    out: list[Scheduled] = []
     for k, (style, action) in enumerate((s, a) for s in styles for a in actions):
-        out.append((f"{STYLE_KEYS[style]}-{action.key}", action, style, 2.0 + k * spacing_s))
+        out.append((f"{STYLE_KEYS[style]}-{action.key}", action, style, 2.0 + k * spacing_s, None))
+    for action, bearing, _ in SEATS if generalisation else ():
+        out.append((goal_id(action, bearing), action, "human_like", 2.0 + len(out) * spacing_s, bearing))
     return out
 
 
-def stack_spec(model_path: Path, out_dir: Path) -> RunSpec:
+def stack_spec(model_path: Path, out_dir: Path, conditioned: tuple[str, ...] = ()) -> RunSpec:
     s = L.ACTOR_STANCE
     sim = service("surrogate", "sim", "--lockstep", "--lockstep-wait-for", ",".join(LIMB_SERVICES), "--rtf", "0",
                   "--no-camera", "--base-mode", "planar", "--robot-x", str(s.x), "--robot-y", str(s.y),
                   "--robot-yaw", str(s.yaw), depends_on=("router", "recorder", *LIMB_SERVICES))  # fmt: skip
     services = {
-        name: service("surrogate", "limb", "--limb", name, "--model-path", str(model_path)) for name in LIMB_SERVICES
+        name: service("surrogate", "limb", "--limb", name, "--model-path", str(model_path), *conditioned)
+        for name in LIMB_SERVICES
     }
     return RunSpec(name="placing_giving", services={**services, "sim": sim}, out_dir=out_dir)
 
 
-def run(args: argparse.Namespace, model_path: Path, plan: list[tuple[str, Action, str, float]]) -> Path:
+def run(args: argparse.Namespace, model_path: Path, plan: list[Scheduled]) -> Path:
     from services.bus_api import Publisher
 
-    spec = stack_spec(model_path, Path(args.out))
+    conditioned = ("--conditioned", "--trials", str(args.trials), "--seed", str(args.seed))
+    spec = stack_spec(model_path, Path(args.out), conditioned if any(p[4] is not None for p in plan) else ())
     end_s = plan[-1][3] + args.spacing_s
     spec.wall_timeout_s = 120.0 + 60.0 * end_s
     sent: set[str] = set()
@@ -115,18 +125,18 @@ def run(args: argparse.Namespace, model_path: Path, plan: list[tuple[str, Action
             if isinstance(m, MotionStatus) and m.state in ("succeeded", "failed", "cancelled", "refused"):
                 finished.setdefault(m.goal_id, set()).add(f"{m.limb}:{m.state}")
         now = ctx.clock.now_s()
-        for goal_id, action, style, start in plan:
-            if goal_id in sent or now < start - args.lead_s:
+        for gid, action, style, start, bearing in plan:
+            if gid in sent or now < start - args.lead_s:
                 continue
             if now > start - 0.1:
-                raise RunFailed(f"sim time {now:.2f} s ran past goal {goal_id}'s send time (start {start:.2f} s)")
+                raise RunFailed(f"sim time {now:.2f} s ran past goal {gid}'s send time (start {start:.2f} s)")
             for name, group in GROUP_OF_LIMB.items():
                 pub = publishers[name]
-                pub.publish(MotionGoal(header=pub.header(round(now * 1e9), "chest"), goal_id=goal_id, limb=group,  # type: ignore[arg-type]
+                pub.publish(MotionGoal(header=pub.header(round(now * 1e9), "chest"), goal_id=gid, limb=group,  # type: ignore[arg-type]
                                        style=style, action=action.kind, side=action.side,  # type: ignore[arg-type]
-                                       start_time_ns=round(start * 1e9), seed=args.seed))  # fmt: skip
-            sent.add(goal_id)
-            print(f"  goal {goal_id}: {action.key} {style} starts at {start:.2f} s", flush=True)
+                                       start_time_ns=round(start * 1e9), seed=args.seed, seat_bearing_rad=bearing))  # fmt: skip
+            sent.add(gid)
+            print(f"  goal {gid}: {action.key} {style} starts at {start:.2f} s", flush=True)
         return len(sent) == len(plan) and all(len(finished.get(g, ())) == len(GROUP_OF_LIMB) for g, *_ in plan)
 
     def progress(ctx: RunContext) -> str:
@@ -156,85 +166,38 @@ def movements(recording: Path, planner: MotionPlanner) -> tuple[list[Movement], 
         raise RunFailed(f"{recording}: no sim/joint_states recorded")
     t, q = np.array(stamps), np.array(rows)
     out = []
-    for goal_id, g in goals.items():
+    for gid, g in goals.items():
         action = Action(g.action, g.side)  # type: ignore[arg-type]
         assert g.start_time_ns is not None
-        n = len(planner.human_model.trajectory(action, RATE_HZ).time_s)
+        if g.seat_bearing_rad is None:
+            n = len(planner.human_model.trajectory(action, RATE_HZ).time_s)
+            fixations = planner.fixations(action, g.seed)
+        else:
+            n = planner.plan(action, g.style, g.seed, None, "head", g.seat_bearing_rad).n_samples
+            fixations = planner.fixations(action, g.seed, (n - 1) / RATE_HZ)
         first = int(np.searchsorted(t, g.start_time_ns))
         window = slice(first, first + n)
-        fixations = planner.fixations(action, g.seed)
         times = np.arange(n) / RATE_HZ
         gaze = tuple(
             next((f.target for f in fixations if f.start_s <= s < f.end_s), fixations[-1].target) for s in times
         )
         joints = {name: q[window, i] for i, name in enumerate(names)}
-        out.append(Movement(goal_id, action, g.style, g.start_time_ns, joints, gaze))
+        out.append(Movement(gid, action, g.style, g.start_time_ns, joints, gaze, g.seat_bearing_rad))
     return out, ends
-
-
-def verdicts(report: dict[str, Any]) -> list[dict[str, Any]]:
-    """One row per target of issue 10: the figure, the limit, and whether it is met."""
-    rows: list[dict[str, Any]] = []
-    hl = report["table1"].get("human_like", {})
-    for part in ("head", "torso"):
-        for kind, value in hl.get(part, {}).items():
-            rows.append(
-                {
-                    "target": f"table1 human_like {part} {kind}",
-                    "value": value,
-                    "limit": TARGETS["table1_human_like_max"],
-                    "op": "<=",
-                }
-            )
-        for kind, value in report["rms_angle_error_deg"].get("human_like", {}).get(part, {}).items():
-            rows.append(
-                {
-                    "target": f"rms angle error human_like {part} {kind} [deg]",
-                    "value": value,
-                    "limit": TARGETS[f"rms_{part}_deg"],
-                    "op": "<=",
-                }
-            )
-    if "human_like" in report["wrist_path_error"]:
-        rows.append(
-            {
-                "target": "wrist path error human_like (worst action)",
-                "value": report["wrist_path_error"]["human_like"],
-                "limit": TARGETS["wrist_path_error"],
-                "op": "<=",
-            }
-        )
-    if report.get("final_wrist_between_controllers_m") is not None:
-        rows.append(
-            {
-                "target": "final wrist, human_like vs baseline [m]",
-                "value": report["final_wrist_between_controllers_m"],
-                "limit": TARGETS["final_wrist_between_controllers_m"],
-                "op": "<=",
-            }
-        )
-    if "human_like" in report.get("legibility", {}):
-        rows.append(
-            {
-                "target": "legibility human_like at 40 %",
-                "value": report["legibility"]["human_like"],
-                "limit": TARGETS["legibility_at_40pct"],
-                "op": ">=",
-            }
-        )
-    for row in rows:
-        row["pass"] = bool(row["value"] <= row["limit"]) if row["op"] == "<=" else bool(row["value"] >= row["limit"])
-    return rows  # fmt: skip
 
 
 def score(recording: Path, model: HumanMotionModel, args: argparse.Namespace) -> dict[str, Any]:
     kinematics = RobotKinematics()
-    planner = MotionPlanner(model, kinematics)
+    demos = generate_demonstrations(args.trials, seed=args.seed)
+    conditioned = {str(kind): TaskConditionedModel(kind).fit(demos) for kind in ACTION_KINDS}
+    planner = MotionPlanner(model, kinematics, conditioned=conditioned)
     moves, ends = movements(recording, planner)
     scores: dict[tuple[str, str], dict[str, Any]] = {}
     observations: dict[str, list[Any]] = {}
     observer = ActionObserver().fit(generate_demonstrations(8, seed=args.seed + 100))
     for mv in moves:
+        if mv.seat_bearing_rad is not None:
+            continue
         s = score_movement(model, kinematics, mv)
         scores[(mv.action.key, mv.style)] = s
         observations.setdefault(STYLE_KEYS[mv.style], []).append(
@@ -247,10 +210,7 @@ def score(recording: Path, model: HumanMotionModel, args: argparse.Namespace) ->
     legible = {key: legibility(observer, obs) for key, obs in observations.items()}
     report["legibility"] = {key: v["accuracy_at_40pct"] for key, v in legible.items()}
     report["legibility_detail"] = legible
-    report["generalisation"] = {
-        "final_wrist_error_m": None,
-        "reason": "not built: the controllers run the three demonstrated seats only",
-    }
+    report["generalisation"] = score_generalisation(moves, kinematics)
     report["goal_ends"] = ends
     report["incomplete"] = sorted(g for g, e in ends.items() if any("succeeded" not in x for x in e) or len(e) < 4)
     report["recording"] = str(recording)
@@ -283,7 +243,7 @@ def main(argv: list[str] | None = None) -> int:
         model = HumanMotionModel().fit(generate_demonstrations(args.trials, seed=args.seed))
         save_model(model_path, model)
         try:
-            recording = run(args, model_path, schedule(actions, styles, args.spacing_s))
+            recording = run(args, model_path, schedule(actions, styles, args.spacing_s, not args.no_generalisation))
         except RunFailed as exc:
             print(f"surrogate experiment placing-giving: the run failed: {exc}", file=sys.stderr)
             return 1

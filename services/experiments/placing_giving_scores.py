@@ -52,6 +52,8 @@ class Movement:
     joints: dict[str, np.ndarray]
     fixation_targets: tuple[str, ...]
     """The gaze target at each sample (the goal's fixation sequence)."""
+    seat_bearing_rad: float | None = None
+    """The goal's seat bearing (beyond the paper), ``None`` for the demonstrated seats."""
 
 
 def _columns(movement: Movement, limb: str) -> np.ndarray:
@@ -178,3 +180,87 @@ def aggregate(scores: dict[tuple[str, str], dict[str, Any]]) -> dict[str, Any]:
         "final_wrist_between_controllers_m": max(between) if between else None,
         "per_action": per_action,
     }
+
+
+TARGETS = {
+    "table1_human_like_max": 0.05,
+    "rms_head_deg": 2.0,
+    "rms_torso_deg": 1.0,
+    "wrist_path_error": 0.05,
+    "final_wrist_between_controllers_m": 0.01,
+    "legibility_at_40pct": 0.9,
+    "generalisation_final_wrist_m": 0.01,
+}
+
+
+def verdicts(report: dict[str, Any]) -> list[dict[str, Any]]:
+    """One row per target of issue 10: the figure, the limit, and whether it is met."""
+    rows: list[dict[str, Any]] = []
+    hl = report["table1"].get("human_like", {})
+    for part in ("head", "torso"):
+        for kind, value in hl.get(part, {}).items():
+            rows.append(
+                {
+                    "target": f"table1 human_like {part} {kind}",
+                    "value": value,
+                    "limit": TARGETS["table1_human_like_max"],
+                    "op": "<=",
+                }
+            )
+        for kind, value in report["rms_angle_error_deg"].get("human_like", {}).get(part, {}).items():
+            rows.append(
+                {
+                    "target": f"rms angle error human_like {part} {kind} [deg]",
+                    "value": value,
+                    "limit": TARGETS[f"rms_{part}_deg"],
+                    "op": "<=",
+                }
+            )
+    if "human_like" in report["wrist_path_error"]:
+        rows.append(
+            {
+                "target": "wrist path error human_like (worst action)",
+                "value": report["wrist_path_error"]["human_like"],
+                "limit": TARGETS["wrist_path_error"],
+                "op": "<=",
+            }
+        )
+    if report.get("final_wrist_between_controllers_m") is not None:
+        rows.append(
+            {
+                "target": "final wrist, human_like vs baseline [m]",
+                "value": report["final_wrist_between_controllers_m"],
+                "limit": TARGETS["final_wrist_between_controllers_m"],
+                "op": "<=",
+            }
+        )
+    gen = report.get("generalisation", {})
+    if gen.get("final_wrist_error_m") is not None:
+        rows.append(
+            {
+                "target": "generalisation: final wrist at the seats between (worst) [m]",
+                "value": gen["final_wrist_error_m"],
+                "limit": TARGETS["generalisation_final_wrist_m"],
+                "op": "<=",
+            }
+        )
+        rows.append(
+            {
+                "target": "generalisation: yaw peaks between the neighbours'",
+                "value": float(gen["yaw_peaks_between_neighbours"]),
+                "limit": 1.0,
+                "op": ">=",
+            }
+        )
+    if "human_like" in report.get("legibility", {}):
+        rows.append(
+            {
+                "target": "legibility human_like at 40 %",
+                "value": report["legibility"]["human_like"],
+                "limit": TARGETS["legibility_at_40pct"],
+                "op": ">=",
+            }
+        )
+    for row in rows:
+        row["pass"] = bool(row["value"] <= row["limit"]) if row["op"] == "<=" else bool(row["value"] >= row["limit"])
+    return rows  # fmt: skip
