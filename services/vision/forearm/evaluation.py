@@ -8,8 +8,9 @@ robot first turns its head to the HMD marker, the marker pipeline
 arm, and the marker pose is carried into the new camera frame through the neck's kinematics (the
 joint encoders; the base does not move in between). If the marker is not found, the coarse crop
 is used (and counted). Then, per sequence, the user's shoulder hinge raises the arm while the
-tracker follows it with ICP from frame to frame. Last, seeded views of the room without the user
-are registered on the coarse crop, and every detection there is false. Errors: position =
+tracker follows it with ICP from frame to frame. Last, seeded views of the room without people
+(neither the user nor a partner of the placing set-up, whose arms are the same capsules) are
+registered on the coarse crop, and every detection there is false. Errors: position =
 distance between the estimated and the true ``user_forearm`` site [mm]; angle = the angle of
 ``R_estimated^T · R_true`` [deg].
 """
@@ -33,7 +34,7 @@ from services.vision.forearm.registration import ForearmRegistration, Registrati
 from services.vision.forearm.template import ForearmTemplate
 from services.vision.forearm.template_recording import record_template
 from services.vision.forearm.tracker import ForearmTracker
-from services.vision.forearm.views import ForearmScene, place_facing_forearm, place_without_user
+from services.vision.forearm.views import ForearmScene, place_facing_forearm, place_without_people
 from services.vision.marker_evaluation import rotation_error_deg
 from services.vision.markers import MarkerDetector
 from sim.textures import HMD_MARKER_ID
@@ -47,7 +48,7 @@ class ForearmEvaluationConfig(BaseModel):
 
     views: int = Field(default=100, ge=0, description="registrations from single views of the resting arm")
     sequences: int = Field(default=4, ge=0, description="arm-raise sequences tracked with ICP")
-    empty_views: int = Field(default=20, ge=0, description="views without the user (false detections)")
+    empty_views: int = Field(default=20, ge=0, description="views without people (false detections)")
     seed: int = Field(default=0, ge=0, description="seeds the poses, the noise and RANSAC")
     distance_m: tuple[float, float] = Field(default=(0.6, 1.5), description="camera-forearm distance range [m]")
     bearing_deg: float = Field(default=45.0, ge=0, lt=90, description="view direction off the user's forward, ± [deg]")
@@ -123,7 +124,7 @@ def pose_error(found: list[ForearmDetection], truth: np.ndarray, lift_m: float =
     # 14.16: the 99.7 % quantile of χ² with 3 degrees of freedom ("within 3 σ" in 3-D)
 
 
-class _Frames:
+class NoisyFrames:
     """Renders the scene's current state through the noise model, one stamp per frame."""
 
     def __init__(self, scene: ForearmScene, noise: CameraNoiseConfig) -> None:
@@ -137,7 +138,7 @@ class _Frames:
         return apply_camera_noise(rgb, depth, self.scene.intrinsics.matrix(), stamp, self.noise)
 
 
-def crop_from_marker(scene: ForearmScene, frames: _Frames, detector: MarkerDetector) -> OrientedBox | None:
+def crop_from_marker(scene: ForearmScene, frames: NoisyFrames, detector: MarkerDetector) -> OrientedBox | None:
     """Look at the HMD marker, localise it, look back at the arm: the crop in the arm view's frame
     (``None`` if the marker was not found)."""
     base, yaw = scene.base()
@@ -174,7 +175,7 @@ def evaluate_forearm(
     start = time.perf_counter()
     rng = np.random.default_rng(cfg.seed)
     scene = ForearmScene()
-    frames = _Frames(scene, cfg.noise.model_copy(update={"seed": cfg.seed}))
+    frames = NoisyFrames(scene, cfg.noise.model_copy(update={"seed": cfg.seed}))
     marker_detector = MarkerDetector()
     views: list[PoseError] = []
     tracking: list[PoseError] = []
@@ -214,7 +215,7 @@ def evaluate_forearm(
                 progress(f"forearm raise sequences {index + 1}/{cfg.sequences} (lift {lift * 100:.0f} cm)")
         scene.set_shoulder(0.0)
         for _ in range(cfg.empty_views):
-            place_without_user(scene, rng)
+            place_without_people(scene, rng)
             _, depth = frames.grab()
             tracker.reset()
             false_detections += len(tracker.update(depth, scene.intrinsics, coarse_crop()))

@@ -18,8 +18,8 @@ import numpy as np
 from services.sim.camera import Intrinsics
 from services.vision.forearm.point_cloud import transform_points
 
-GRAZING_COSINE = 0.15
-"""Template points whose normal is within ~81° of the viewing ray's opposite count as facing."""
+GRAZING_COSINE = 0.3
+"""Template points whose normal is within ~73° of the viewing ray's opposite count as facing (silhouette points, where the colour-depth misregistration and edge loss bite, do not)."""
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from services.sim.camera import Intrinsics
 from services.vision.forearm.cloud_features import FeatureConfig, fpfh, scene_cloud, template_cloud
@@ -32,15 +33,21 @@ class RegistrationConfig:
     """Parameters of the registration (lengths [m]).
 
     ``ransac_distance_m``: inlier distance of a RANSAC hypothesis; ``ransac_iterations`` and
-    ``ransac_confidence``: its stopping rule; ``ransac_attempts``: RANSAC runs (seeds ``seed``,
-    ``seed + 1``, ...). Each run's pose and its three 180° turns about the template's principal
-    axes (the forearm is nearly a cylinder: a flipped fit explains most points too) are refined
-    by ICP, and the candidate whose visible template agrees best with the depth image within
-    ``ranking_tolerance_m`` wins. ``icp_distances_m``: the correspondence distances
+    ``ransac_confidence``: its stopping rule; ``ransac_attempts``: the most RANSAC runs (seeds
+    ``seed``, ``seed + 1``, ...; the first accepted pose ends the search). Each run's pose, turned about
+    the template's long axis in ``symmetry_rolls`` steps and end to end
+    (:func:`symmetry_candidates`: the forearm is nearly a cylinder, so a rolled or flipped fit
+    explains most points too), is refined by a coarse ICP stage, and the candidate
+    whose visible template agrees best with the depth image goes on to the fine stages and the
+    acceptance checks. ``icp_distances_m``: the correspondence distances
     of successive ICP stages; ``icp_iterations`` per stage. Acceptance: at least
     ``min_scene_points`` after downsampling, ``min_visible_points`` template points usable in the
-    depth image, a visible fitness ≥ ``min_fitness`` (depth agreement within
-    ``visibility_tolerance_m``) and an ICP inlier RMSE ≤ ``max_rmse_m``. ``rmse_scale_m`` shapes
+    depth image, a visible fitness ≥ ``min_fitness`` and an ICP inlier RMSE ≤ ``max_rmse_m``.
+    The fitness counts depth agreement within ``max(visibility_floor_m, visibility_sigmas ·
+    depth_sigma_per_m2 · z²)`` at the forearm's range ``z`` [m]: the structured-light sensor's
+    depth noise grows with ``z²`` (``k·σ_d`` = 2.85e-3 · 0.6 /m, ``services/camera/noise_config.py``),
+    and a tolerance fixed for 1.5 m would let a forearm laid on the upper arm's cylinder pass at
+    0.8 m. ``rmse_scale_m`` shapes
     the confidence; ``rmse_floor_m`` bounds the covariance's σ from below.
     """
 
@@ -48,14 +55,16 @@ class RegistrationConfig:
     ransac_distance_m: float = 0.01
     ransac_iterations: int = 40_000
     ransac_confidence: float = 0.999
-    ransac_attempts: int = 2
+    ransac_attempts: int = 3
+    symmetry_rolls: int = 6
     icp_distances_m: tuple[float, ...] = (0.02, 0.01, 0.006)
     icp_iterations: int = 30
     min_scene_points: int = 150
     min_visible_points: int = 60
     min_fitness: float = 0.85
-    visibility_tolerance_m: float = 0.012
-    ranking_tolerance_m: float = 0.005
+    visibility_floor_m: float = 0.004
+    visibility_sigmas: float = 3.0
+    depth_sigma_per_m2: float = 0.0017
     max_rmse_m: float = 0.006
     rmse_scale_m: float = 0.004
     rmse_floor_m: float = 0.002
@@ -84,19 +93,22 @@ def rejected(reason: str) -> Registration:
     return Registration(np.eye(4), float("nan"), Visibility(0.0, 0, np.zeros((0, 2), int)), np.eye(6), False, reason)
 
 
-def principal_flips(points_m: np.ndarray) -> list[np.ndarray]:
-    """The identity and the 180° turns (4, 4) about the principal axes of ``points_m`` (N, 3)
-    through their centroid, as transforms of the template's frame."""
+def symmetry_candidates(points_m: np.ndarray, rolls: int = 6) -> list[np.ndarray]:
+    """Turns (4, 4) of the template's frame that a near-cylinder hides from RANSAC and ICP: ``rolls``
+    equal rotations about the principal (long) axis of ``points_m`` (N, 3) through their centroid,
+    each also with the end-to-end half turn about the second axis. The first is the identity."""
     centroid = points_m.mean(axis=0)
     _, _, axes = np.linalg.svd(points_m - centroid, full_matrices=False)
-    flips = [np.eye(4)]
-    for axis in axes:
-        turn = 2.0 * np.outer(axis, axis) - np.eye(3)  # rotation by π about the axis
-        flip = np.eye(4)
-        flip[:3, :3] = turn
-        flip[:3, 3] = centroid - turn @ centroid
-        flips.append(flip)
-    return flips
+    end_to_end = 2.0 * np.outer(axes[1], axes[1]) - np.eye(3)  # rotation by π about the second axis
+    out = []
+    for flip in (np.eye(3), end_to_end):
+        for k in range(rolls):
+            turn = Rotation.from_rotvec(axes[0] * (2.0 * np.pi * k / rolls)).as_matrix() @ flip
+            transform = np.eye(4)
+            transform[:3, :3] = turn
+            transform[:3, 3] = centroid - turn @ centroid
+            out.append(transform)
+    return out
 
 
 class ForearmRegistration:
@@ -112,7 +124,7 @@ class ForearmRegistration:
         self.template_features_ = fpfh(self.template_cloud_, features)
         self.template_points_ = np.asarray(self.template_cloud_.points)
         self.template_normals_ = np.asarray(self.template_cloud_.normals)
-        self.flips_ = principal_flips(self.template_points_)
+        self.candidates_ = symmetry_candidates(self.template_points_, self.config.symmetry_rolls)
         return self
 
     def register(self, scene_points_m: np.ndarray, depth: np.ndarray, intrinsics: Intrinsics) -> Registration:
@@ -123,7 +135,7 @@ class ForearmRegistration:
         if isinstance(scene, str):
             return rejected(scene)
         scene_features = fpfh(scene, cfg.features)
-        candidates: list[tuple[float, np.ndarray]] = []
+        finals: list[tuple[float, Registration]] = []
         for attempt in range(cfg.ransac_attempts):
             o3d.utility.random.seed(cfg.seed + attempt)
             coarse = REG.registration_ransac_based_on_feature_matching(
@@ -143,24 +155,33 @@ class ForearmRegistration:
             )
             if len(coarse.correspondence_set) < 3:
                 continue
-            for flip in self.flips_:
+            candidates = []
+            for flip in self.candidates_:
                 coarse_pose = self._align(scene, np.asarray(coarse.transformation) @ flip, cfg.icp_distances_m[:1])
                 candidates.append((self._ranking(coarse_pose, depth, intrinsics), coarse_pose))
-        if not candidates:
+            best = max(candidates, key=lambda pair: pair[0])[1]
+            final = self._icp(scene, best, depth, intrinsics, cfg.icp_distances_m[1:])
+            if final.accepted:
+                return final
+            finals.append((self._ranking(final.T_camera_forearm, depth, intrinsics), final))
+        if not finals:
             return rejected(f"RANSAC found no consistent feature matches in {cfg.ransac_attempts} attempts")
-        best = max(candidates, key=lambda pair: pair[0])[1]
-        return self._icp(scene, best, depth, intrinsics, cfg.icp_distances_m[1:])
+        return max(finals, key=lambda pair: pair[0])[1]
+
+    def tolerance_m(self, range_m: float) -> float:
+        """The depth agreement tolerance [m] of the visibility check at ``range_m`` [m]."""
+        cfg = self.config
+        return max(cfg.visibility_floor_m, cfg.visibility_sigmas * cfg.depth_sigma_per_m2 * range_m**2)
 
     def _ranking(self, T_camera_forearm: np.ndarray, depth: np.ndarray, intrinsics: Intrinsics) -> float:
-        """Agreement within ``ranking_tolerance_m`` of the visible template (scaled down when fewer
-        than ``min_visible_points`` are usable)."""
+        """The visible fitness (scaled down when fewer than ``min_visible_points`` are usable)."""
         fine = visible_fitness(
             T_camera_forearm,
             self.template_points_,
             self.template_normals_,
             depth,
             intrinsics,
-            self.config.ranking_tolerance_m,
+            self.tolerance_m(float(T_camera_forearm[2, 3])),
         )
         usable = min(fine.usable, self.config.min_visible_points) / self.config.min_visible_points
         return fine.fitness * usable
@@ -209,7 +230,12 @@ class ForearmRegistration:
         result = REG.evaluate_registration(self.template_cloud_, scene, cfg.icp_distances_m[-1], transform)
         rmse = float(result.inlier_rmse) if len(result.correspondence_set) else float("inf")
         visibility = visible_fitness(
-            transform, self.template_points_, self.template_normals_, depth, intrinsics, cfg.visibility_tolerance_m
+            transform,
+            self.template_points_,
+            self.template_normals_,
+            depth,
+            intrinsics,
+            self.tolerance_m(float(transform[2, 3])),
         )
         information = REG.get_information_matrix_from_point_clouds(
             self.template_cloud_, scene, cfg.icp_distances_m[-1], transform

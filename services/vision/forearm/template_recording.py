@@ -2,9 +2,10 @@
 
 The seated user's arm is rendered with :class:`~services.sim.camera.HeadCamera` from a few known
 viewpoints in front of the user (noise-free renders: a template is recorded once, carefully),
-each depth image is back-projected, the points that lie on the arm's surface are kept (the
-forearm capsule, the hand, and the elbow end of the upper arm: the *forearm region*, from the
-scene's geoms of the ``user_right_arm`` body) and expressed in the forearm's own frame (the
+each depth image is back-projected, the points on the arm are kept (the forearm capsule, the
+hand, and the elbow end of the upper arm: the *forearm region*; a pixel belongs to it if
+MuJoCo's segmentation render shows one of the ``user_right_arm`` body's geoms there, so the
+armrest under the forearm stays out) and expressed in the forearm's own frame (the
 ``user_forearm`` site, :mod:`.template`), with normals turned towards the camera that saw them.
 The views are merged and downsampled. The elbow end gives the axially symmetric forearm an end
 the registration can tell from the wrist; the scene's arm is rigid from shoulder to hand, as a
@@ -30,12 +31,12 @@ ELLIPSOID = mujoco.mjtGeom.mjGEOM_ELLIPSOID
 @dataclass(frozen=True)
 class TemplateRecordingConfig:
     """``viewpoints``: (distance [m], bearing [deg] off the user's forward, positive to the user's
-    left) of each render; ``surface_tolerance_m`` [m]: how far from an arm geom's surface a point
-    may lie; ``upper_arm_m`` [m]: how much of the upper arm, from the elbow, belongs to the region
+    left) of each render; ``surface_tolerance_m`` [m]: how far from its geom's surface an arm pixel's
+    point may lie (the render is tessellated); ``upper_arm_m`` [m]: how much of the upper arm, from the elbow, belongs to the region
     (0: forearm and hand only); ``voxel_m`` [m]: the merged cloud's grid."""
 
     viewpoints: tuple[tuple[float, float], ...] = ((1.0, -50.0), (1.0, -20.0), (1.0, 10.0), (0.8, -35.0))
-    surface_tolerance_m: float = 0.004
+    surface_tolerance_m: float = 0.006
     upper_arm_m: float = 0.10
     voxel_m: float = 0.003
 
@@ -54,22 +55,36 @@ def distance_to_geom(points_world: np.ndarray, model: mujoco.MjModel, data: mujo
     raise ValueError(f"geom {model.geom(geom).name!r} is neither a capsule nor an ellipsoid")
 
 
-def arm_region(points_world: np.ndarray, scene: ForearmScene, config: TemplateRecordingConfig) -> np.ndarray:
-    """Which world points (N, 3) lie on the forearm region's surface, (N,) bool."""
+def arm_region(
+    points_world: np.ndarray, geom_ids: np.ndarray, scene: ForearmScene, config: TemplateRecordingConfig
+) -> np.ndarray:
+    """Which world points (N, 3) belong to the forearm region, (N,) bool; ``geom_ids`` (N,): the geom
+    the segmentation render shows at each point's pixel (−1: none)."""
     model, data = scene.model, scene.data
     arm = model.body(ARM_BODY).id
     geoms = {model.geom(g).name: g for g in range(model.ngeom) if model.geom_bodyid[g] == arm}
     forearm, hand, upper = geoms["user_r_forearm"], geoms["user_r_hand"], geoms["user_r_upper_arm"]
-    tolerance = config.surface_tolerance_m
-    keep = np.abs(distance_to_geom(points_world, model, data, forearm)) <= tolerance
-    keep |= np.abs(distance_to_geom(points_world, model, data, hand)) <= tolerance
+    keep = (geom_ids == forearm) | (geom_ids == hand)
     if config.upper_arm_m > 0:
         axis = data.geom_xmat[forearm].reshape(3, 3)[:, 2] * model.geom_size[forearm][1]
         ends = data.geom_xpos[forearm] + np.array([axis, -axis])
         elbow = ends[np.argmin(np.linalg.norm(ends - data.geom_xpos[upper], axis=1))]
-        near_elbow = np.linalg.norm(points_world - elbow, axis=1) <= config.upper_arm_m
-        keep |= near_elbow & (np.abs(distance_to_geom(points_world, model, data, upper)) <= tolerance)
-    return keep
+        keep |= (geom_ids == upper) & (np.linalg.norm(points_world - elbow, axis=1) <= config.upper_arm_m)
+    # the render's tessellation and depth precision: drop the odd pixel far from the true surface
+    near = np.ones(len(points_world), bool)
+    for geom in (forearm, hand, upper):
+        on_geom = keep & (geom_ids == geom)
+        near[on_geom] = np.abs(distance_to_geom(points_world[on_geom], model, data, geom)) <= config.surface_tolerance_m
+    return keep & near
+
+
+def segmentation_geoms(renderer: mujoco.Renderer, scene: ForearmScene) -> np.ndarray:
+    """The geom id (H, W) int shown at each pixel of the head camera (−1: none, or not a geom)."""
+    renderer.update_scene(scene.data, camera=scene.camera.camera)
+    segmentation = renderer.render()
+    ids = segmentation[:, :, 0].astype(int)
+    ids[segmentation[:, :, 1] != int(mujoco.mjtObj.mjOBJ_GEOM)] = -1
+    return ids
 
 
 def record_template(scene: ForearmScene, config: TemplateRecordingConfig | None = None) -> ForearmTemplate:
@@ -79,14 +94,21 @@ def record_template(scene: ForearmScene, config: TemplateRecordingConfig | None 
     centre_px = np.array([scene.intrinsics.cx, scene.intrinsics.cy])
     clouds = []
     counts = []
-    for distance, bearing in cfg.viewpoints:
-        view_forearm_from(scene, distance, float(np.deg2rad(bearing)), centre_px)
-        _, depth = scene.camera.render(scene.data)
-        assert depth is not None
-        points_camera, _ = back_project(depth, scene.intrinsics)
-        T_world_camera = scene.camera_world()
+    renderer = mujoco.Renderer(scene.model, scene.intrinsics.height, scene.intrinsics.width)
+    renderer.enable_segmentation_rendering()
+    try:
+        views = []
+        for distance, bearing in cfg.viewpoints:
+            view_forearm_from(scene, distance, float(np.deg2rad(bearing)), centre_px)
+            _, depth = scene.camera.render(scene.data)
+            assert depth is not None
+            views.append((depth, segmentation_geoms(renderer, scene), scene.camera_world()))
+    finally:
+        renderer.close()
+    for depth, geoms, T_world_camera in views:
+        points_camera, pixels = back_project(depth, scene.intrinsics)
         points_world = transform_points(T_world_camera, points_camera)
-        keep = arm_region(points_world, scene, cfg)
+        keep = arm_region(points_world, geoms[pixels[:, 1], pixels[:, 0]], scene, cfg)
         T_forearm_camera = invert_transform(scene.forearm_world()) @ T_world_camera
         points = transform_points(T_forearm_camera, points_camera[keep])
         cloud = estimate_normals(

@@ -75,7 +75,7 @@ class ForearmTracker:
             return self._nothing("forearm not tracked and no crop around the user to register on")
         inside = points[crop.contains(points)]
         if len(inside) == 0:
-            return self._nothing("forearm not found: the crop around the user holds no depth reading")
+            return self._nothing("forearm not found: the crop holds no depth reading")
         registered = self.registration.register(inside, depth, intrinsics)
         if not registered.accepted:
             return self._nothing(f"forearm not found: {registered.reason}")

@@ -19,8 +19,9 @@ from services.vision.marker_views import NECK_AIM_JOINTS, MarkerScene
 FOREARM_SITE = "user_forearm"
 SHOULDER_JOINT = "user_shoulder"
 ARM_BODY = "user_right_arm"
-USER_GEOM_PREFIXES = ("user", "hmd")
-"""The user's geoms (chair included) are named so; the static ones are fused into the world body."""
+PEOPLE_GEOM_PREFIXES = ("user", "hmd", "partner")
+"""The user's and the partners' geoms (chairs included) are named so; the static ones are fused into
+the world body."""
 
 
 class ForearmScene(MarkerScene):
@@ -92,11 +93,12 @@ class ForearmScene(MarkerScene):
                 angles[name] = float(np.clip(angles[name] + delta[j], lo, hi))
         self.set_pose(base, yaw, angles)
 
-    def user_points_world(self) -> np.ndarray:
-        """Centres of the user's geoms (chair included) (M, 3) [m]: what must stay out of view for a
-        view "without the user"."""
+    def people_points_world(self, prefixes: tuple[str, ...] = PEOPLE_GEOM_PREFIXES) -> np.ndarray:
+        """Centres of the geoms whose names start with ``prefixes`` (M, 3) [m] (default: the user and
+        the partners of the placing set-up, chairs included): what must stay out of a view
+        "without anyone's arm"."""
         names = [self.model.geom(g).name for g in range(self.model.ngeom)]
-        ids = [g for g, name in enumerate(names) if name.startswith(USER_GEOM_PREFIXES)]
+        ids = [g for g, name in enumerate(names) if name.startswith(prefixes)]
         return self.data.geom_xpos[ids].copy()
 
 
@@ -143,23 +145,26 @@ def place_facing_forearm(
     return view_forearm_from(scene, distance, bearing, target, roll)
 
 
-def user_in_frustum(scene: ForearmScene, margin_px: float = 80.0) -> bool:
-    """Any of the user's geom centres in front of the camera and within ``margin_px`` of the image."""
+def people_in_frustum(
+    scene: ForearmScene, margin_px: float = 80.0, prefixes: tuple[str, ...] = PEOPLE_GEOM_PREFIXES
+) -> bool:
+    """Any of the people's geom centres in front of the camera and within ``margin_px`` of the image."""
     w, h = scene.intrinsics.width, scene.intrinsics.height
-    for point in scene.user_points_world():
+    for point in scene.people_points_world(prefixes):
         uv = scene.project_world(point)
         if np.all(np.isfinite(uv)) and -margin_px <= uv[0] <= w + margin_px and -margin_px <= uv[1] <= h + margin_px:
             return True
     return False
 
 
-def place_without_user(scene: ForearmScene, rng: np.random.Generator, max_tries: int = 300) -> None:
-    """A seeded view of the room in which none of the user (chair included) is in the frustum."""
+def place_without_people(scene: ForearmScene, rng: np.random.Generator, max_tries: int = 300) -> None:
+    """A seeded view of the room in which neither the user nor a partner (chairs included) is in
+    the frustum: the partners' arms are forearms too (the same geometry as the user's)."""
     for _ in range(max_tries):
         xy = (float(rng.uniform(-1.5, 3.5)), float(rng.uniform(-2.0, 1.6)))
         yaw = float(rng.uniform(-np.pi, np.pi))
         neck = {"neck_pitch": float(rng.uniform(-0.6, 0.3)), "neck_yaw": float(rng.uniform(-0.6, 0.6))}
         scene.set_pose(xy, yaw, neck)
-        if not user_in_frustum(scene):
+        if not people_in_frustum(scene):
             return
-    raise RuntimeError(f"no view without the user found in {max_tries} tries")
+    raise RuntimeError(f"no view without people found in {max_tries} tries")
