@@ -112,7 +112,10 @@ def main(argv: list[str] | None = None) -> int:
             f"{row['detection_rate'] * 100:>6.0f}%{row['frames']:>8}"
         )
     print(f"{'target':<34}{TARGET_MM:>10.1f}{TARGET_MM:>8.1f}")
-    print(f"false detections: {figures['false_detections']} in {figures['empty_views']} views without people")
+    print(
+        f"false detections in {figures['empty_views']} views without people: {figures['false_detections']} "
+        f"(crop from the HMD marker), {figures['false_detections_coarse_crop']} (coarse crop)"
+    )
     if "rate" in figures:
         rate = figures["rate"]
         print(f"one core, 640x480: register {rate['forearm_register_fps']} fps, track {rate['forearm_track_fps']} fps")

@@ -9,8 +9,11 @@ arm, and the marker pose is carried into the new camera frame through the neck's
 joint encoders; the base does not move in between). If the marker is not found, the coarse crop
 is used (and counted). Then, per sequence, the user's shoulder hinge raises the arm while the
 tracker follows it with ICP from frame to frame. Last, seeded views of the room without people
-(neither the user nor a partner of the placing set-up, whose arms are the same capsules) are
-registered on the coarse crop, and every detection there is false. Errors: position =
+(neither the user nor a partner of the placing set-up, whose arms are the same capsules) are run
+through the pipeline as the service runs it (the HMD marker looked for in the frame; a crop only
+if it is found) and every detection there is false (``false_detections``); the same views are
+also registered on the coarse crop, the acceptance check alone standing between the room's
+other cylinders and a detection (``false_detections_coarse_crop``). Errors: position =
 distance between the estimated and the true ``user_forearm`` site [mm]; angle = the angle of
 ``R_estimated^T · R_true`` [deg].
 """
@@ -74,6 +77,7 @@ class ForearmEvaluation:
     views: list[PoseError]
     tracking: list[PoseError]
     false_detections: int
+    false_detections_coarse_crop: int
     empty_views: int
     marker_crops: int
     seconds: float
@@ -90,6 +94,7 @@ class ForearmEvaluation:
             distances = [e.distance_m for e in self.views]
             out["distance_m"] = [round(min(distances), 3), round(max(distances), 3)]
         out["false_detections"] = self.false_detections
+        out["false_detections_coarse_crop"] = self.false_detections_coarse_crop
         out["empty_views"] = self.empty_views
         return out
 
@@ -179,7 +184,7 @@ def evaluate_forearm(
     marker_detector = MarkerDetector()
     views: list[PoseError] = []
     tracking: list[PoseError] = []
-    false_detections, marker_crops = 0, 0
+    false_detections, false_coarse, marker_crops = 0, 0, 0
     try:
         fitted = ForearmRegistration(registration or RegistrationConfig(seed=cfg.seed)).fit(
             template or record_template(scene)
@@ -216,11 +221,14 @@ def evaluate_forearm(
         scene.set_shoulder(0.0)
         for _ in range(cfg.empty_views):
             place_without_people(scene, rng)
-            _, depth = frames.grab()
+            rgb, depth = frames.grab()
             tracker.reset()
-            false_detections += len(tracker.update(depth, scene.intrinsics, coarse_crop()))
+            markers = [m for m in marker_detector.detect(rgb, depth, scene.intrinsics) if m.marker_id == HMD_MARKER_ID]
+            crop = user_forearm_crop(markers[0].transform()) if markers else None
+            false_detections += len(tracker.update(depth, scene.intrinsics, crop))
+            tracker.reset()
+            false_coarse += len(tracker.update(depth, scene.intrinsics, coarse_crop()))
     finally:
         scene.close()
-    return ForearmEvaluation(
-        views, tracking, false_detections, cfg.empty_views, marker_crops, time.perf_counter() - start
-    )
+    seconds = time.perf_counter() - start
+    return ForearmEvaluation(views, tracking, false_detections, false_coarse, cfg.empty_views, marker_crops, seconds)

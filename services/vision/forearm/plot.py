@@ -22,7 +22,9 @@ def plot_forearm_errors(evaluation: ForearmEvaluation, path: Path, target_mm: fl
     found = np.isfinite(error)
     left.scatter(distance[found], error[found], s=12, label="registered (FPFH + RANSAC + ICP)")
     if (~found).any():
-        left.scatter(distance[~found], np.zeros((~found).sum()), marker="x", color="red", label="not found")
+        left.scatter(
+            distance[~found], np.full((~found).sum(), 0.3), marker="x", color="red", label="not found (at 0.3)"
+        )
     left.axhline(target_mm, color="grey", linestyle="--", label=f"target {target_mm:.0f} mm")
     left.set(xlabel="camera - forearm distance [m]", ylabel="position error [mm]", yscale="log")
     left.set_title("single views of the resting arm, noise on")
@@ -32,7 +34,7 @@ def plot_forearm_errors(evaluation: ForearmEvaluation, path: Path, target_mm: fl
     ok = np.isfinite(tracked)
     right.scatter(lift[ok] * 100, tracked[ok], s=12, color="tab:green", label="tracked (ICP from the last pose)")
     if (~ok).any():
-        right.scatter(lift[~ok] * 100, np.zeros((~ok).sum()), marker="x", color="red", label="lost")
+        right.scatter(lift[~ok] * 100, np.full((~ok).sum(), 0.3), marker="x", color="red", label="lost (at 0.3)")
     right.axhline(target_mm, color="grey", linestyle="--")
     right.set(xlabel="forearm raised by [cm]", ylabel="position error [mm]", yscale="log")
     right.set_title("arm raised at the shoulder, 15 Hz")
