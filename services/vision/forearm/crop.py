@@ -19,11 +19,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.vision.forearm.point_cloud import OrientedBox, make_transform
-from services.vision.user_head import _MARKER_FROM_HEAD_SEAT, _SEAT_TO_MARKER
-from sim.people import HEAD_CENTRE, SHOULDER, arm_points
+from sim.people import HEAD_CENTRE, HEAD_RADIUS, HMD_HALF, SHOULDER, arm_points
 
+_MARKER_SEAT = HEAD_CENTRE + np.array([HEAD_RADIUS + HMD_HALF[0] - 0.03 + HMD_HALF[0] + 0.0005, 0.0, 0.02])
+"""The HMD marker's centre in the seat frame [m] (as :mod:`services.vision.user_head` derives it)."""
+_SEAT_TO_MARKER = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
+"""Rows: the marker's x, y, z axes in the seat frame (x = the user's left, y = up, z = forward)."""
 _ELBOW, _WRIST, _ = arm_points(SHOULDER * np.array([1.0, -1.0, 1.0]))
-_FOREARM_FROM_MARKER_SEAT = (_ELBOW + _WRIST) / 2 - (HEAD_CENTRE + _MARKER_FROM_HEAD_SEAT)
+_FOREARM_FROM_MARKER_SEAT = (_ELBOW + _WRIST) / 2 - _MARKER_SEAT
 """Resting right mid-forearm minus the HMD marker centre, in the seat frame (x forward, y left,
 z up) [m]."""
 RIGHT_FOREARM_IN_MARKER_M = _SEAT_TO_MARKER @ _FOREARM_FROM_MARKER_SEAT
