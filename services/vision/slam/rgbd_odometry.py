@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.sim.camera import Intrinsics
-from services.vision.slam.open3d_import import import_open3d
+from services.vision.open3d_loader import import_open3d
 
 
 @dataclass(frozen=True)
