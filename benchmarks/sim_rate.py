@@ -13,8 +13,9 @@ In one process (one core):
 On the wire (real router, every part its own process):
 
 - ``joint_state_gap_ms_p50/p99/max``: wall-clock gaps between consecutive joint states at a
-  subscriber, the sim at ``--rtf 1`` with the camera on (``surrogate camera`` rendering at 15 Hz)
-  and a 200 Hz stand-in controller answering every state;
+  subscriber, the sim at ``--rtf 1`` with the camera on (``surrogate camera`` rendering at 15 Hz,
+  noise on), as the 65 ms figure before the camera left the loop was measured;
+  ``with_controller``: the same with a 200 Hz stand-in controller answering every state;
 - ``command_applied_next_tick``: the fraction of that controller's commands the sim applied at
   the physics step right after the state they answer (end to end: sim → router → controller →
   router → sim within one 2.5 ms step), with ``command_lag_steps`` the whole histogram, and
@@ -185,17 +186,16 @@ def wait_for_token(endpoint: str, name: str, timeout_s: float = 120.0) -> None:
                 raise RuntimeError(f"{name} did not come up")
 
 
-def real_time_run(seconds: float, stall: bool, tmp: Path) -> dict[str, float]:
-    """Sim at rtf 1, camera on, a stand-in controller, a probe (and a stopped camera subscriber)."""
+def real_time_run(seconds: float, stall: bool, tmp: Path, controller: bool = True) -> dict[str, float]:
+    """Sim at rtf 1, camera on, a probe, and a stand-in controller (and a stopped camera subscriber)."""
     with router() as endpoint:
         env = child_env(endpoint)
-        stats = tmp / f"sim_stats_{stall}.json"
-        arrivals = tmp / f"arrivals_{stall}.json"
+        stats = tmp / f"sim_stats_{stall}_{controller}.json"
+        arrivals = tmp / f"arrivals_{stall}_{controller}.json"
         me = [sys.executable, str(Path(__file__).resolve())]
-        commands = {
-            "camera": surrogate("camera"),
-            "standin": [sys.executable, "-m", "services.experiments.standin_controller", "--group", "head"],
-        }
+        commands = {"camera": surrogate("camera")}
+        if controller:
+            commands["standin"] = [sys.executable, "-m", "services.experiments.standin_controller", "--group", "head"]
         if stall:
             commands["stalled"] = [*me, "--role", "stalled"]
         with processes(endpoint, commands, tmp, env) as procs:
@@ -203,7 +203,8 @@ def real_time_run(seconds: float, stall: bool, tmp: Path) -> dict[str, float]:
                 wait_for_token(endpoint, "bench_stalled")
                 procs["stalled"].send_signal(signal.SIGSTOP)
             wait_for_token(endpoint, "camera")
-            wait_for_token(endpoint, "standin_head")
+            if controller:
+                wait_for_token(endpoint, "standin_head")
             sim = surrogate("sim", "--rtf", "1", "--duration-s", str(seconds + 8), "--stats-out", str(stats))
             with processes(endpoint, {"sim": sim, "probe": [*me, "--role", "probe", "--out", str(arrivals),
                                                              "--seconds", str(seconds)]}, tmp, env) as inner:  # fmt: skip
@@ -273,7 +274,9 @@ def main(argv: list[str] | None = None) -> int:
     medians = {k: round(statistics.median(v), 3) for k, v in runs.items()}
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        print(f"on the wire: sim at rtf 1 with camera and a 200 Hz controller, {args.wire_seconds:g} s ...", flush=True)
+        print(f"on the wire: sim at rtf 1 with the camera, {args.wire_seconds:g} s ...", flush=True)
+        gaps = real_time_run(args.wire_seconds, stall=False, tmp=tmp, controller=False)
+        print("... and with a 200 Hz controller answering every state", flush=True)
         wire = real_time_run(args.wire_seconds, stall=False, tmp=tmp)
         print("... again with a stopped subscriber on the camera keys", flush=True)
         wire_stalled = real_time_run(args.wire_seconds, stall=True, tmp=tmp)
@@ -281,9 +284,14 @@ def main(argv: list[str] | None = None) -> int:
         lock = lockstep_run(args.seconds, camera=False, tmp=tmp)
         print("... and with the camera as a fifth participant", flush=True)
         lock_camera = lockstep_run(args.seconds, camera=True, tmp=tmp)
+    gap_keys = ("joint_state_gap_ms_p50", "joint_state_gap_ms_p99", "joint_state_gap_ms_max", "joint_state_rate_hz")
     figures: dict[str, object] = {
         **medians,
-        **{k: v for k, v in wire.items() if k != "samples"},
+        **{k: gaps[k] for k in gap_keys},
+        "command_applied_next_tick": wire["command_applied_next_tick"],
+        "command_applied_first_step_after_arrival": wire["command_applied_first_step_after_arrival"],
+        "command_lag_steps": wire["command_lag_steps"],
+        "with_controller": {k: wire[k] for k in gap_keys},
         "lockstep_rtf": round(float(lock["real_time_factor"]), 3),  # type: ignore[arg-type]
         "lockstep_rtf_camera": round(float(lock_camera["real_time_factor"]), 3),  # type: ignore[arg-type]
         "lockstep_timeouts": {"controllers": lock["lockstep"], "with_camera": lock_camera["lockstep"]},
@@ -303,7 +311,9 @@ def main(argv: list[str] | None = None) -> int:
                         ("joint_state_gap_ms_max", ""), ("joint_state_rate_hz", ""),
                         ("command_applied_next_tick", ">= 0.99"),
                         ("command_applied_first_step_after_arrival", "")):  # fmt: skip
-        print(f"{key:<28}{wire[key]:>12}{target:>10}")
+        print(f"{key:<28}{figures[key]!s:>12}{target:>10}")
+    for key in gap_keys[:3]:
+        print(f"{key + ' (+ctrl)':<28}{wire[key]:>12}")
     stall = figures["stalled_camera_subscriber"]
     assert isinstance(stall, dict)
     print(f"{'stalled: rate ratio':<28}{stall['rate_ratio']:>12}{'0.9-1.1':>10}")
