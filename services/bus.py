@@ -31,7 +31,9 @@ RAW_FIFO_CAPACITY = 8192
 """Samples a raw subscription's Rust-side FIFO holds before zenoh's receive thread waits."""
 
 
-def publisher_qos(topic: Topic | None, lockstep: bool = False) -> tuple[zenoh.CongestionControl, zenoh.Priority, bool]:
+def publisher_qos(
+    topic: Topic | None, lockstep: bool = False, block_latest: bool = False
+) -> tuple[zenoh.CongestionControl, zenoh.Priority, bool]:
     """``(congestion control, priority, express)`` for a key of ``topic`` (``None``: raw, lossless).
 
     In real time, ``latest`` keys drop rather than block when a queue is full (a stalled subscriber
@@ -42,11 +44,13 @@ def publisher_qos(topic: Topic | None, lockstep: bool = False) -> tuple[zenoh.Co
     the second overtook the first 2,780 times).
 
     In ``lockstep`` every key blocks and shares one priority lane, so each tick arrives after
-    everything sent before it, whatever its key."""
+    everything sent before it, whatever its key. ``block_latest`` (replay) makes ``latest`` keys
+    block too, keeping their priorities."""
     if lockstep:
         return zenoh.CongestionControl.BLOCK, zenoh.Priority.DATA, True
     policy = topic.policy if topic is not None else QueuePolicy.LOSSLESS
-    congestion = zenoh.CongestionControl.DROP if policy is QueuePolicy.LATEST else zenoh.CongestionControl.BLOCK
+    drop = policy is QueuePolicy.LATEST and not block_latest
+    congestion = zenoh.CongestionControl.DROP if drop else zenoh.CongestionControl.BLOCK
     large = topic is not None and topic.max_payload_bytes > LARGE_PAYLOAD_BYTES * 16
     return congestion, zenoh.Priority.DATA_LOW if large else _PRIORITY[policy], not large
 
@@ -116,7 +120,7 @@ class ZenohBus(Bus):
             with self._lock:
                 pub = self._publishers.get(key)
                 if pub is None:
-                    congestion, priority, express = publisher_qos(topic, self.cfg.lockstep)
+                    congestion, priority, express = publisher_qos(topic, self.cfg.lockstep, self.cfg.block_latest)
                     pub = self.session.declare_publisher(
                         key, congestion_control=congestion, priority=priority, express=express
                     )

@@ -38,6 +38,9 @@ class BusConfig(BaseModel):
     lockstep: bool = False
     """Publish every key blocking, on one priority lane (env ``SURROGATE_LOCKSTEP=1``): what a
     lockstep run needs so that each tick arrives after everything sent before it."""
+    block_latest: bool = False
+    """Publish ``latest`` keys blocking too, as lossless ones are: for a bulk publisher that wants
+    every message delivered (replay), not for a control loop (a stalled subscriber would slow it)."""
 
     @field_validator("namespace")
     @classmethod

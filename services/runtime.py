@@ -158,6 +158,7 @@ def service_main(
     description: str | None = None,
     extra_arguments: Callable[[argparse.ArgumentParser], None] | None = None,
     role: BusRole = "service",
+    block_latest: bool = False,
 ) -> int:
     """Parse flags, open the Zenoh bus (as ``role``: see :class:`services.config.BusConfig`),
     declare liveliness, beat, run until stopped. Loops on sim time use :func:`services.ticks.ticks`
@@ -181,7 +182,7 @@ def service_main(
     stop = threading.Event()
     install_stop_signals(stop)
     try:
-        bus = open_bus(bus_config_from_args(args, role))
+        bus = open_bus(bus_config_from_args(args, role).model_copy(update={"block_latest": block_latest}))
     except BusError as exc:
         log.error("%s", exc)
         return 2

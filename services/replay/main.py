@@ -250,7 +250,10 @@ def _arguments(parser: argparse.ArgumentParser) -> None:
 def main(argv: list[str] | None = None) -> int:
     sys.setswitchinterval(0.001)  # the sending thread wakes on time only if it gets the GIL at once
     try:
-        return service_main("replay", ReplayConfig, run, argv, description=__doc__, extra_arguments=_arguments)
+        # every recorded message goes back on the bus, latest keys too: replay is a bulk publisher
+        return service_main(
+            "replay", ReplayConfig, run, argv, description=__doc__, extra_arguments=_arguments, block_latest=True
+        )
     except TruncatedRecording as exc:
         log.error("%s", exc)
         return EXIT_LOST_DATA
