@@ -178,6 +178,10 @@ def ping_pong(count: int, send: Callable[[int], None], replied: threading.Event)
             raise RuntimeError(f"ping {i} got no reply within 2 s")
 
 
+class _SkipPing(Exception):
+    """Leave the ping-pong phase out of a run (the stalled-subscriber runs)."""
+
+
 def stalled_subscriber() -> None:
     """A subscriber to the large key (and its raw twin); the benchmark stops it with SIGSTOP."""
     from services.bus import BareZenoh, open_bus
@@ -208,7 +212,10 @@ def run(count: int, endpoint: str, tmp: Path, stall: bool = False) -> dict[str, 
                     raise RuntimeError("the stalled subscriber did not come up")
         stalled.send_signal(signal.SIGSTOP)
     try:
-        return _run(count, endpoint, tmp)
+        # no ping-pong beside a stopped client: the pong subscription declared mid-run must reach
+        # every face, the stopped one too, and the router waits for it (up to Zenoh's 5 s
+        # wait_before_close) before it routes anything else (measured: a ping unanswered for 2 s)
+        return _run(count, endpoint, tmp, ping=not stall)
     finally:
         if stalled is not None:
             stalled.send_signal(signal.SIGCONT)
@@ -216,7 +223,7 @@ def run(count: int, endpoint: str, tmp: Path, stall: bool = False) -> dict[str, 
             stalled.wait(timeout=30)
 
 
-def _run(count: int, endpoint: str, tmp: Path) -> dict[str, list[int]]:
+def _run(count: int, endpoint: str, tmp: Path, ping: bool = True) -> dict[str, list[int]]:
     from services.bus import BareZenoh, open_bus
     from services.config import BusConfig
 
@@ -256,6 +263,9 @@ def _run(count: int, endpoint: str, tmp: Path) -> dict[str, list[int]]:
 
         replied = threading.Event()
         round_trips: dict[str, list[int]] = {"typed": [], "raw": []}
+        ping_size = len(ping_message(time.monotonic_ns(), 0, PING_GROUP).model_dump_json())
+        if not ping:
+            raise _SkipPing
 
         def on_pong(item) -> None:  # type: ignore[no-untyped-def]
             round_trips["typed"].append(time.monotonic_ns() - item.message.header.stamp_ns)
@@ -269,12 +279,13 @@ def _run(count: int, endpoint: str, tmp: Path) -> dict[str, list[int]]:
         cancel_raw_pong = raw.subscribe(RAW_PONG, on_raw_pong)
         ping = bus.publisher("cmd/joints/{group}", PING_GROUP)
         raw_ping = raw.publisher(RAW_PING, express=True)
-        ping_size = len(ping_message(time.monotonic_ns(), 0, PING_GROUP).model_dump_json())
         filler_ping = b"x" * (ping_size - 8)
         time.sleep(0.5)
         ping_pong(count, lambda i: raw_ping(struct.pack("<q", time.monotonic_ns()) + filler_ping), replied)
         ping_pong(count, lambda i: ping.publish(ping_message(time.monotonic_ns(), i, PING_GROUP)), replied)
         cancel_raw_pong()
+        time.sleep(0.5)
+    except _SkipPing:
         time.sleep(0.5)
     finally:
         sink.send_signal(signal.SIGTERM)
