@@ -94,7 +94,9 @@ def publish(kind: str, count: int) -> None:
 
     name, make = KINDS[kind]
     payloads = make(count)
-    with open_bus(BusConfig(connect=(os.environ["SURROGATE_CONNECT"],))) as bus:
+    with open_bus(
+        BusConfig(connect=(os.environ["SURROGATE_CONNECT"],), block_latest=True)
+    ) as bus:  # the recorder, not the link, is measured
         t = topic(name)
         key = t.key(bus.namespace)
         bus.put_raw(key, payloads[0], t)  # declares the publisher before the clock starts

@@ -35,7 +35,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
     args = parser.parse_args(argv)
-    with open_bus(BusConfig(connect=(os.environ["SURROGATE_CONNECT"],))) as bus:
+    # every frame must reach the recorder, so its own counts can be checked: publish latest keys blocking
+    with open_bus(BusConfig(connect=(os.environ["SURROGATE_CONNECT"],), block_latest=True)) as bus:
         rgb, command = topic("sim/camera/rgb"), topic("cmd/base_velocity")
         rgb_key, command_key = rgb.key(bus.namespace), command.key(bus.namespace)
         pixels = bytes(range(256)) * (args.width * args.height * 3 // 256 + 1)
