@@ -16,10 +16,21 @@ class PlannerState(Stamped):
     """Task state machine: where the task stands and what it is about."""
 
     state: str
-    """e.g. ``idle``, ``directional_navigation``, ``targeted_navigation``, ``grasping``."""
+    """e.g. ``idle``, ``object_manipulation``, ``directional_navigation``, ``body_parts``,
+    ``targeted_navigation``, ``grasping``, ``touching``, ``giving``, ``done``, ``failed``."""
     target: str = ""
     phase: str = ""
     detail: str = ""
+    display: Literal["objects", "directions", "body_parts", "none"] = "none"
+    """What the HMD offers in this state: a stimulus over each recognised object in ``offer``
+    (``objects``, ``body_parts``), the fixed directional stimuli (``directions``), or only
+    ``stop`` (``none``)."""
+    offer: list[str] = []
+    """Stimulus targets on offer: object ids (``can``), body parts (``user_head``,
+    ``user_forearm``), directions (``forward``, ``left``, ``right``), ``stop``."""
+    reason: str = ""
+    """Why the robot stopped, in a ``failed`` (or halted) state: ``bci_timeout``,
+    ``detection_lost``, ``grasp_slipped``, ``out_of_reach``, ``stop_selected``, ..."""
 
 
 class MotionGoal(Stamped):
