@@ -25,19 +25,7 @@ from pathlib import Path
 
 from _bus_harness import REPO, free_port, surrogate, table, write_json
 
-
-def group_members(groups: set[int]) -> set[int]:
-    """Live (not zombie) processes whose process group is one of ``groups``."""
-    found = set()
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except (FileNotFoundError, ProcessLookupError):
-                continue
-            if fields[0] != "Z" and int(fields[2]) in groups:
-                found.add(int(entry.name))
-    return found
+from services.supervisor.process import process_group_members
 
 
 def measure(stack: Path, ready_timeout_s: float) -> dict[str, object]:
@@ -65,20 +53,20 @@ def measure(stack: Path, ready_timeout_s: float) -> dict[str, object]:
     time.sleep(3.0)
     pids = {m.group(1): int(m.group(2)) for m in re.finditer(r"started (\S+) \(pid (\d+)\)", "".join(lines))}
     groups = set(pids.values())
-    before = len(group_members(groups))
+    before = len(process_group_members(groups))
     proc.kill()
     killed_at = time.monotonic()
     proc.wait()
     gone_after: dict[str, float] = {}
     while time.monotonic() - killed_at < 5.0:
-        members = group_members(groups)
+        members = process_group_members(groups)
         for name, pid in pids.items():
             if name not in gone_after and pid not in members:
                 gone_after[name] = time.monotonic() - killed_at
         if not members:
             break
         time.sleep(0.01)
-    left = group_members(groups)
+    left = process_group_members(groups)
     for group in groups:  # whatever is left, so the machine is clean again
         with contextlib.suppress(ProcessLookupError):
             os.killpg(group, signal.SIGKILL)

@@ -19,23 +19,10 @@ from test_supervisor_up import Up
 
 from services.supervisor.orphan import RouterAbsence, tcp_probe, watch_orphaning
 from services.supervisor.orphan_guard import EXIT_PARENT_GONE, guard_command
+from services.supervisor.process import process_group_members
 
 STACK = REPO / "tests" / "stacks" / "no_orphans.yaml"
 linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux only")
-
-
-def in_groups(groups: set[int]) -> set[int]:
-    """Live processes whose process group is one of ``groups`` (a service and what it started)."""
-    found = set()
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except (FileNotFoundError, ProcessLookupError):
-                continue
-            if fields[0] != "Z" and int(fields[2]) in groups:
-                found.add(int(entry.name))
-    return found
 
 
 def alive(pid: int) -> bool:
@@ -60,7 +47,7 @@ def test_kill_9_of_surrogate_up_leaves_no_service_running_after_2_s(tmp_path: Pa
         assert set(pids) == {"router", "recorder", "probe", "clock", "stubborn"}, up.output()
         assert all(alive(pid) for pid in pids.values())
         groups = set(pids.values())  # each service leads its own process group
-        assert len(in_groups(groups)) == 2 * len(groups), "a service and its escalator per group"
+        assert len(process_group_members(groups)) == 2 * len(groups), "a service and its escalator per group"
         up.proc.kill()
         killed_at = time.monotonic()
         up.proc.wait(10)
@@ -70,7 +57,7 @@ def test_kill_9_of_surrogate_up_leaves_no_service_running_after_2_s(tmp_path: Pa
             time.sleep(0.02)
         print(f"last service gone {time.monotonic() - killed_at:.2f} s after kill -9 of surrogate up")
         assert not left, f"still running 2 s after kill -9 of surrogate up: {left}"
-        assert not in_groups(groups), "a process of a service's group outlived it"
+        assert not process_group_members(groups), "a process of a service's group outlived it"
     finally:
         for pid in pids.values():
             with contextlib.suppress(ProcessLookupError):

@@ -11,6 +11,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 
 from services.supervisor.orphan import SUPERVISOR_FD_ENV
 from services.supervisor.orphan_guard import guard_command
@@ -142,3 +143,18 @@ class ServiceProcess:
 
     def last_lines(self, n: int = 10) -> list[str]:
         return list(self.tail)[-n:]
+
+
+def process_group_members(groups: set[int]) -> set[int]:
+    """Live (not zombie) processes whose process group is one of ``groups``: a service and
+    whatever it started (Linux ``/proc``; what the no-orphans check and benchmark count)."""
+    found = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except (FileNotFoundError, ProcessLookupError):
+                continue
+            if fields[0] != "Z" and int(fields[2]) in groups:
+                found.add(int(entry.name))
+    return found
