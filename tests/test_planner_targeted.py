@@ -11,7 +11,7 @@ import pytest
 from services.planner.circle_follow import circle_errors, circle_following_rate
 from services.planner.commands import BaseCommand, VelocityLimits, clamp
 from services.planner.geometry import Pose2D, wrap_angle
-from services.planner.targeted import TargetedNavigator, TargetedParams, desired_pose
+from services.planner.targeted import TargetedNavigator, TargetedParams, desired_pose, params_for
 from tests.planner_unicycle import advance, simulate
 
 PARAMS = TargetedParams()
@@ -29,15 +29,17 @@ def _navigate(start: Pose2D, target: Pose2D, params: TargetedParams, body_part: 
     return simulate(start, control, dt_s, max_s)
 
 
-def test_m_star_is_on_the_users_left_facing_the_user() -> None:
+@pytest.mark.parametrize(("side", "sign"), [("left", 1.0), ("right", -1.0)])
+def test_m_star_is_on_the_users_side_facing_the_user(side: str, sign: float) -> None:
+    params = TargetedParams(side=side)  # type: ignore[arg-type]
     for heading in np.linspace(-math.pi, math.pi, 13):
         user = Pose2D(0.3, 0.2, float(heading))
-        m = desired_pose(user, PARAMS)
-        assert m.distance_to(user) == pytest.approx(PARAMS.desired_distance_m)
+        m = desired_pose(user, params)
+        assert m.distance_to(user) == pytest.approx(params.desired_distance_m)
         in_user = m.relative_to(user)
-        assert in_user.x == pytest.approx(0.0, abs=1e-12) and in_user.y > 0  # on the user's left
+        assert in_user.x == pytest.approx(0.0, abs=1e-12) and sign * in_user.y > 0
         user_in_robot = user.relative_to(m)
-        assert user_in_robot.x == pytest.approx(PARAMS.desired_distance_m) and abs(user_in_robot.y) < 1e-12
+        assert user_in_robot.x == pytest.approx(params.desired_distance_m) and abs(user_in_robot.y) < 1e-12
     front = desired_pose(Pose2D(0, 0, 0), TargetedParams(side="front"))
     assert (front.x, front.y) == pytest.approx((PARAMS.desired_distance_m, 0.0))
     assert abs(wrap_angle(front.theta - math.pi)) < 1e-12
@@ -142,7 +144,7 @@ def test_the_same_holds_when_the_controller_runs_once_per_walking_step() -> None
 
 
 def test_the_papers_hrp2_parameters_work_too() -> None:
-    hrp2 = TargetedParams(comfort_radius_m=1.0, desired_distance_m=1.0)
+    hrp2 = TargetedParams(comfort_radius_m=1.0, desired_distance_m=1.0, side="left")
     rng = np.random.default_rng(5)
     for _ in range(10):
         target = Pose2D(0.0, 0.0, rng.uniform(-math.pi, math.pi))
@@ -151,7 +153,7 @@ def test_the_papers_hrp2_parameters_work_too() -> None:
 
 def test_an_object_target_has_no_comfort_circle() -> None:
     target = Pose2D(0.0, 0.0, 0.0)
-    start = Pose2D(0.1, -2.0, math.pi / 2)  # M* (+y) on the far side: the straight way crosses Γ's disc
+    start = Pose2D(-0.1, 2.0, -math.pi / 2)  # M* (−y, the right) on the far side: the way crosses Γ's disc
     run = _navigate(start, target, PARAMS, False, 0.05, 400.0)
     _check_run(run, target, PARAMS, False)
     assert "follow_circle" not in {r.phase for r in run.records}
@@ -160,7 +162,7 @@ def test_an_object_target_has_no_comfort_circle() -> None:
 
 def test_a_body_part_behind_gamma_is_reached_round_it() -> None:
     target = Pose2D(0.0, 0.0, 0.0)
-    start = Pose2D(0.0, -2.0, math.pi / 2)  # M* (on the left, +y) straight behind Γ
+    start = Pose2D(0.0, 2.0, -math.pi / 2)  # M* (on the right, −y) straight behind Γ
     run = _navigate(start, target, PARAMS, True, 0.05, 400.0)
     _check_run(run, target, PARAMS, True)
     phases = [r.phase for r in run.records]
@@ -177,10 +179,43 @@ def test_a_target_that_moves_after_arrival_starts_phase_1_again() -> None:
 
 
 def test_bad_parameters_are_refused_with_what_was_wrong() -> None:
+    inside = TargetedParams(comfort_radius_m=0.6, desired_distance_m=0.5)
     with pytest.raises(ValueError, match="M\\* lies inside Γ"):
-        TargetedNavigator(TargetedParams(comfort_radius_m=0.6, desired_distance_m=0.5), body_part=True)
-    TargetedNavigator(TargetedParams(comfort_radius_m=0.6, desired_distance_m=0.5), body_part=False)
+        TargetedNavigator(inside, body_part=True).step(Pose2D(2, 0, 0), USER)
+    TargetedNavigator(inside, body_part=False).step(Pose2D(2, 0, 0), USER)
     with pytest.raises(ValueError, match="side"):
         TargetedParams(side="behind")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="lambda2"):
         TargetedParams(lambda2=-1.0)
+
+
+def test_gamma_may_be_centred_on_the_user_rather_than_on_the_limb() -> None:
+    user = Pose2D(0.0, 0.0, 0.0)
+    forearm = Pose2D(0.15, -0.26, 0.0)  # the right forearm, beside the user and ahead of the head
+    params = params_for("user_forearm")
+    rng = np.random.default_rng(11)
+    for _ in range(8):
+        start = _random_start(rng, user, TargetedParams(comfort_radius_m=0.6, desired_distance_m=0.6))
+        nav = TargetedNavigator(params, body_part=True)
+
+        def control(pose: Pose2D, nav: TargetedNavigator = nav):
+            step = nav.step(pose, forearm, comfort_centre=user)
+            return step.command, step, step.done
+
+        run = simulate(start, control, 0.05, 400.0)
+        assert run.records[-1].done
+        assert min(p.distance_to(user) for p in run.poses) >= params.comfort_radius_m - 0.02
+        assert run.poses[-1].distance_to(desired_pose(forearm, params)) <= 0.02
+    with pytest.raises(ValueError, match="M\\* lies inside Γ"):
+        TargetedNavigator(TargetedParams(comfort_radius_m=0.7, desired_distance_m=0.35, side="right")).step(
+            Pose2D(2, 0, 0), forearm, comfort_centre=user
+        )
+
+
+def test_the_icub_parameters_are_known_per_body_part() -> None:
+    head, forearm = params_for("user_head"), params_for("user_forearm")
+    assert head.comfort_radius_m == forearm.comfort_radius_m == 0.60
+    assert (head.desired_distance_m, head.side) == (0.60, "right")
+    assert (forearm.desired_distance_m, forearm.side) == (0.35, "right")
+    with pytest.raises(ValueError, match=r"known: .*user_head"):
+        params_for("user_knee")

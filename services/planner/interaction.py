@@ -17,9 +17,14 @@ import numpy as np
 MOUTH_IN_MARKER_M = np.array([0.0, -0.07, -0.0805])
 """The user's mouth in the HMD marker's frame F (x to the marker's right seen from the front, y up,
 z out of the marker) [m]: 7 cm below and 8 cm behind the marker's centre (sim/people.py's head)."""
-STRAW_TIP_FROM_GRIP_M = np.array([0.0, 0.0, 0.14])
-"""Where the straw's tip is from the hand's grip point, the can held upright, in M [m]: the can's
-top 6 cm above its middle (where it is held) and 8 cm of straw above the top."""
+SHORT_STRAW_TIP_FROM_GRIP_M = np.array([0.06, 0.0, 0.12])
+"""A can's own short straw: its tip 12 cm above the grip (the can's top 6 cm above its middle, where
+it is held, and 6 cm of bent straw) and 6 cm on, away from the robot, in M [m]. With it a seated
+adult's mouth is out of the iCub's reach from every pose clear of the user (docs/planner.md)."""
+STRAW_TIP_FROM_GRIP_M = np.array([0.12, 0.05, 0.22])
+"""The deployment's long drinking tube (about 25 cm): its tip 22 cm above the grip, 12 cm on (away
+from the robot, towards the user's centre) and 5 cm to the robot's left (in front of the face, for
+a robot at the user's right), in M [m]. The default: the scene change that puts the mouth in reach."""
 
 
 def check_transform(t: np.ndarray, name: str) -> np.ndarray:

@@ -46,9 +46,10 @@ _SIDE_BEARING_RAD = {"left": math.pi / 2, "right": -math.pi / 2, "front": 0.0}
 class TargetedParams:
     """Parameters of targeted navigation; lengths [m], angles [rad], rates [1/s].
 
-    ``comfort_radius_m`` R of Γ (centred on the target); ``desired_distance_m`` the distance of M*
-    from the target; ``side`` the target's side M* lies on (``left``: the user's left, the paper's
-    choice for the head and the arm), M* facing the target; ``lambda1``, ``lambda2`` the gains of
+    ``comfort_radius_m`` R of Γ (centred on the target, or on the user: see :meth:`TargetedNavigator.step`);
+    ``desired_distance_m`` the distance of M* from the target; ``side`` the target's side M* lies on,
+    M* facing the target (the paper's HRP-2 stood at the user's ``left``; the iCub grasps with its
+    right hand and the simulated user's movable arm is the right one: ``right``); ``lambda1``, ``lambda2`` the gains of
     eq. (7); ``step_period_s`` dt of eqs. (5), (6), (8); ``alpha_threshold_rad`` τα (phase 1 → 2),
     ``distance_threshold_m`` τδ (phase 2 → 3), ``beta_threshold_rad`` τβ (phase 3 → arrived);
     ``circle_activation_m`` how far outside Γ the robot starts following it; ``barrier_rate_per_s``
@@ -57,12 +58,14 @@ class TargetedParams:
     arrived) starts again from phase 1 (the target moved); ``circle_speed_fraction`` of the
     fastest speed at which ω_m can follow Γ, the speed along Γ; ``realign_threshold_rad`` |α| beyond
     which a walking robot pivots again (phase 1); ``limits`` the velocity bounds.
-    Defaults: the iCub's (see docs/planner.md for how they were chosen).
+    Defaults: the iCub's for the head (see docs/planner.md for how they were chosen): R = 0.60 m
+    around the user's head, M* 0.60 m from the head on the user's right; :data:`TARGET_PARAMS` has
+    the forearm's.
     """
 
-    comfort_radius_m: float = 0.45
-    desired_distance_m: float = 0.45
-    side: Side = "left"
+    comfort_radius_m: float = 0.60
+    desired_distance_m: float = 0.60
+    side: Side = "right"
     lambda1: float = 10.0
     lambda2: float = 5.0
     step_period_s: float = STEP_PERIOD_S
@@ -108,7 +111,7 @@ class TargetedParams:
 class TargetedStep:
     """One control step: the ``command``, the ``phase`` it comes from, the paper's errors ``alpha``
     (bearing of M*), ``beta`` (heading error to M*'s) [rad] and ``delta`` (distance to M*) [m],
-    ``done`` once arrived, and ``distance_to_target_m`` (to Γ's centre) [m]."""
+    ``done`` once arrived, and ``distance_to_target_m``, the robot's distance to Γ's centre [m]."""
 
     command: BaseCommand
     phase: Phase
@@ -117,6 +120,22 @@ class TargetedStep:
     delta: float
     done: bool
     distance_to_target_m: float
+
+
+TARGET_PARAMS: dict[str, TargetedParams] = {
+    "user_head": TargetedParams(),
+    "user_forearm": TargetedParams(desired_distance_m=0.35, side="right"),
+}
+"""The iCub's parameters per body part (docs/planner.md). Γ is the same circle for both, R = 0.60 m
+round the user's head: for the forearm, pass the head as ``comfort_centre`` (its M*, 0.35 m to the
+right of the right forearm, lies 0.63 m from the head, outside Γ)."""
+
+
+def params_for(target: str) -> TargetedParams:
+    """The iCub's :class:`TargetedParams` for ``target`` (a key of :data:`TARGET_PARAMS`)."""
+    if target not in TARGET_PARAMS:
+        raise ValueError(f"no targeted-navigation parameters for {target!r}; known: {list(TARGET_PARAMS)}")
+    return TARGET_PARAMS[target]
 
 
 def desired_pose(target: Pose2D, params: TargetedParams) -> Pose2D:
@@ -150,11 +169,6 @@ class TargetedNavigator:
     def __init__(self, params: TargetedParams | None = None, body_part: bool = True) -> None:
         self.params = params or TargetedParams()
         self.body_part = body_part
-        if body_part and self.params.desired_distance_m < self.params.comfort_radius_m:
-            raise ValueError(
-                f"M* lies inside Γ: desired_distance_m {self.params.desired_distance_m} m < "
-                f"comfort_radius_m {self.params.comfort_radius_m} m"
-            )
         self.phase: Phase = "pivot_to_target"
         self._circle_direction = 0
 
@@ -162,13 +176,21 @@ class TargetedNavigator:
         """Start again from phase 1 (a new target)."""
         self.phase, self._circle_direction = "pivot_to_target", 0
 
-    def step(self, robot: Pose2D, target: Pose2D) -> TargetedStep:
+    def step(self, robot: Pose2D, target: Pose2D, comfort_centre: Pose2D | None = None) -> TargetedStep:
+        """The command for ``robot`` to reach M* of ``target`` (map frame); Γ is centred on
+        ``comfort_centre`` (the user, when the target is one of their limbs) or, by default, on
+        ``target`` itself."""
         p, lim = self.params, self.params.limits
         goal = desired_pose(target, p)
+        centre = target if comfort_centre is None else comfort_centre
+        if self.body_part and goal.distance_to(centre) < p.comfort_radius_m - 1e-9:
+            raise ValueError(
+                f"M* lies inside Γ: {goal.distance_to(centre):.3f} m from Γ's centre, R = {p.comfort_radius_m} m"
+            )
         rel = goal.relative_to(robot)
         alpha, delta, beta = math.atan2(rel.y, rel.x), math.hypot(rel.x, rel.y), rel.theta
-        to_target = robot.distance_to(target)
-        self._update_phase(robot, target, goal, alpha, delta, beta, to_target)
+        to_target = robot.distance_to(centre)
+        self._update_phase(robot, centre, goal, alpha, delta, beta, to_target)
         w_alpha = pivot_rate(alpha, lim.max_angular_rps, p.step_period_s)
         if self.phase == "pivot_to_target":
             cmd = BaseCommand(0.0, w_alpha)
@@ -179,15 +201,15 @@ class TargetedNavigator:
                 walk_speed(delta, lim.max_linear_mps, p.step_period_s),
                 p.circle_speed_fraction * lim.max_angular_rps * p.comfort_radius_m,
             )
-            errors = circle_errors(robot, target.x, target.y, p.comfort_radius_m, self._circle_direction)
-            v = self._barrier_speed(robot, target, v2, to_target)
+            errors = circle_errors(robot, centre.x, centre.y, p.comfort_radius_m, self._circle_direction)
+            v = self._barrier_speed(robot, centre, v2, to_target)
             cmd = BaseCommand(v, circle_following_rate(errors, v2, p.lambda1, p.lambda2, feedforward_v_mps=v))
         elif self.phase == "pivot_final":
             cmd = BaseCommand(0.0, pivot_rate(beta, lim.max_angular_rps, p.step_period_s))
         else:
             cmd = STOP
         if self.body_part and cmd.v_mps > 0:
-            cmd = BaseCommand(self._barrier_speed(robot, target, cmd.v_mps, to_target), cmd.w_rps)
+            cmd = BaseCommand(self._barrier_speed(robot, centre, cmd.v_mps, to_target), cmd.w_rps)
         return TargetedStep(clamp(cmd, lim), self.phase, alpha, beta, delta, self.phase == "arrived", to_target)
 
     def _update_phase(
