@@ -116,7 +116,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=Path("benchmarks/results/planner_reach.json"))
     parser.add_argument("--starts", type=int, default=6, help="random IK starts per target")
     parser.add_argument("--distances", type=float, nargs="+", default=DISTANCES_M, help="distances d of M* [m]")
-    parser.add_argument("--sides", nargs="+", default=["left", "right", "front"], choices=["left", "right", "front"])
+    parser.add_argument(
+        "--sides",
+        nargs="+",
+        default=["left", "right", "front", "front_right"],
+        choices=["left", "right", "front", "front_left", "front_right"],
+    )
     parser.add_argument(
         "--straw",
         type=float,

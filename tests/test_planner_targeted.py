@@ -43,6 +43,9 @@ def test_m_star_is_on_the_users_side_facing_the_user(side: str, sign: float) -> 
     front = desired_pose(Pose2D(0, 0, 0), TargetedParams(side="front"))
     assert (front.x, front.y) == pytest.approx((PARAMS.desired_distance_m, 0.0))
     assert abs(wrap_angle(front.theta - math.pi)) < 1e-12
+    diagonal = desired_pose(Pose2D(0, 0, 0), TargetedParams(side="front_right", desired_distance_m=1.0))
+    assert (diagonal.x, diagonal.y) == pytest.approx((math.sqrt(0.5), -math.sqrt(0.5)))
+    assert diagonal.theta == pytest.approx(math.radians(135.0))
 
 
 @pytest.mark.parametrize("start_deg", range(0, 360, 15))
@@ -215,7 +218,7 @@ def test_gamma_may_be_centred_on_the_user_rather_than_on_the_limb() -> None:
 def test_the_icub_parameters_are_known_per_body_part() -> None:
     head, forearm = params_for("user_head"), params_for("user_forearm")
     assert head.comfort_radius_m == forearm.comfort_radius_m == 0.60
-    assert (head.desired_distance_m, head.side) == (0.60, "right")
+    assert (head.desired_distance_m, head.side) == (0.60, "front_right")
     assert (forearm.desired_distance_m, forearm.side) == (0.35, "right")
     with pytest.raises(ValueError, match=r"known: .*user_head"):
         params_for("user_knee")

@@ -23,8 +23,8 @@ it is held, and 6 cm of bent straw) and 6 cm on, away from the robot, in M [m]. 
 adult's mouth is out of the iCub's reach from every pose clear of the user (docs/planner.md)."""
 STRAW_TIP_FROM_GRIP_M = np.array([0.12, 0.05, 0.22])
 """The deployment's long drinking tube (about 25 cm): its tip 22 cm above the grip, 12 cm on (away
-from the robot, towards the user's centre) and 5 cm to the robot's left (in front of the face, for
-a robot at the user's right), in M [m]. The default: the scene change that puts the mouth in reach."""
+from the robot) and 5 cm to the robot's left, in M [m]: for a robot at the user's front right
+(the planner's M* for the head) the can stays ahead of the face and clear of the chest. The default: the scene change that puts the mouth in reach."""
 
 
 def check_transform(t: np.ndarray, name: str) -> np.ndarray:

@@ -38,8 +38,15 @@ from services.planner.geometry import Pose2D, wrap_angle
 from services.planner.step_gate import STEP_PERIOD_S
 
 Phase = Literal["pivot_to_target", "walk", "follow_circle", "pivot_final", "arrived"]
-Side = Literal["left", "right", "front"]
-_SIDE_BEARING_RAD = {"left": math.pi / 2, "right": -math.pi / 2, "front": 0.0}
+Side = Literal["left", "right", "front", "front_left", "front_right"]
+_SIDE_BEARING_RAD = {
+    "left": math.pi / 2,
+    "right": -math.pi / 2,
+    "front": 0.0,
+    "front_left": math.pi / 4,
+    "front_right": -math.pi / 4,
+}
+"""Bearing of M* from the target, relative to the direction the target faces [rad]."""
 
 
 @dataclass(frozen=True)
@@ -48,8 +55,10 @@ class TargetedParams:
 
     ``comfort_radius_m`` R of Γ (centred on the target, or on the user: see :meth:`TargetedNavigator.step`);
     ``desired_distance_m`` the distance of M* from the target; ``side`` the target's side M* lies on,
-    M* facing the target (the paper's HRP-2 stood at the user's ``left``; the iCub grasps with its
-    right hand and the simulated user's movable arm is the right one: ``right``); ``lambda1``, ``lambda2`` the gains of
+    M* facing the target (the paper's HRP-2 stood at the user's ``left`` for the arm; the iCub
+    grasps with its right hand and the simulated user's movable arm is the right one: ``right``
+    for the forearm, ``front_right``, 45° off the user's forward, for the head, where the HMD's
+    marker stays in view and the right hand reaches the mouth); ``lambda1``, ``lambda2`` the gains of
     eq. (7); ``step_period_s`` dt of eqs. (5), (6), (8); ``alpha_threshold_rad`` τα (phase 1 → 2),
     ``distance_threshold_m`` τδ (phase 2 → 3), ``beta_threshold_rad`` τβ (phase 3 → arrived);
     ``circle_activation_m`` how far outside Γ the robot starts following it; ``barrier_rate_per_s``
@@ -59,13 +68,13 @@ class TargetedParams:
     fastest speed at which ω_m can follow Γ, the speed along Γ; ``realign_threshold_rad`` |α| beyond
     which a walking robot pivots again (phase 1); ``limits`` the velocity bounds.
     Defaults: the iCub's for the head (see docs/planner.md for how they were chosen): R = 0.60 m
-    around the user's head, M* 0.60 m from the head on the user's right; :data:`TARGET_PARAMS` has
-    the forearm's.
+    around the user's head, M* 0.60 m from the head at the user's front right;
+    :data:`TARGET_PARAMS` has the forearm's.
     """
 
     comfort_radius_m: float = 0.60
     desired_distance_m: float = 0.60
-    side: Side = "right"
+    side: Side = "front_right"
     lambda1: float = 10.0
     lambda2: float = 5.0
     step_period_s: float = STEP_PERIOD_S
