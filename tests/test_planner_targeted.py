@@ -222,3 +222,27 @@ def test_the_icub_parameters_are_known_per_body_part() -> None:
     assert (forearm.desired_distance_m, forearm.side) == (0.35, "right")
     with pytest.raises(ValueError, match=r"known: .*user_head"):
         params_for("user_knee")
+
+
+def test_gamma_is_followed_the_shorter_way_and_left_at_m_star_just_outside_it() -> None:
+    """M* 3 cm outside Γ (the forearm's): the robot, held a little inside Γ by the speed cap, must
+    still leave Γ towards M* instead of going round again (a regression)."""
+    user = Pose2D(0.0, 0.0, 0.0)
+    forearm, params = Pose2D(0.15, -0.26, 0.0), params_for("user_forearm")
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        start = _random_start(rng, user, params)
+        nav = TargetedNavigator(params, body_part=True)
+
+        def control(pose: Pose2D, nav: TargetedNavigator = nav):
+            step = nav.step(pose, forearm, comfort_centre=user)
+            return step.command, step, step.done
+
+        run = simulate(start, control, 0.05, 400.0)
+        assert run.records[-1].done
+        on_circle = sum(
+            run.poses[i].distance_to(run.poses[i + 1])
+            for i, record in enumerate(run.records[:-1])
+            if record.phase == "follow_circle"
+        )
+        assert on_circle <= math.pi * params.comfort_radius_m + 0.1

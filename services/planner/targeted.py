@@ -239,17 +239,25 @@ class TargetedNavigator:
         if self.phase == "walk" and self.body_part and self._must_follow(robot, target, goal, to_target):
             self.phase = "follow_circle"
             self._circle_direction = self._shorter_way_round(robot, target, goal)
-        elif self.phase == "follow_circle" and not segment_cuts_disc(
-            robot.x, robot.y, goal.x, goal.y, target.x, target.y, p.comfort_radius_m
-        ):
+        elif self.phase == "follow_circle" and not self._heads_inward(robot, target, goal):
             self.phase = "walk"
         if self.phase == "pivot_final" and abs(beta) < p.beta_threshold_rad:
             self.phase = "arrived"
 
     def _must_follow(self, robot: Pose2D, target: Pose2D, goal: Pose2D, to_target: float) -> bool:
+        """At Γ (within the activation distance) with the way to M* going into Γ: it cuts Γ, or the
+        robot, let a little inside Γ by the speed cap, would have to go further in."""
         radius = self.params.comfort_radius_m
-        near = to_target <= radius + self.params.circle_activation_m
-        return near and segment_cuts_disc(robot.x, robot.y, goal.x, goal.y, target.x, target.y, radius)
+        if to_target > radius + self.params.circle_activation_m or not self._heads_inward(robot, target, goal):
+            return False
+        return to_target < radius or segment_cuts_disc(robot.x, robot.y, goal.x, goal.y, target.x, target.y, radius)
+
+    @staticmethod
+    def _heads_inward(robot: Pose2D, target: Pose2D, goal: Pose2D) -> bool:
+        """Whether the straight way from the robot to M* starts towards Γ's centre. Leaving Γ when it
+        no longer does (the tangent towards M*) keeps a robot the speed cap let a little inside Γ
+        from following Γ round past an M* outside it."""
+        return (goal.x - robot.x) * (robot.x - target.x) + (goal.y - robot.y) * (robot.y - target.y) < 0.0
 
     @staticmethod
     def _shorter_way_round(robot: Pose2D, target: Pose2D, goal: Pose2D) -> int:
