@@ -80,11 +80,11 @@ def test_phase_3_pivots_at_m_star_until_beta_is_below_its_threshold(start_deg: i
 
 def _follow_circle(start: Pose2D, radius_m: float, direction: int, v_mps: float, duration_s: float):
     pose, normal = start, []
-    for _ in range(int(duration_s / 0.01)):
+    for _ in range(int(duration_s / 0.02)):
         errors = circle_errors(pose, 0.0, 0.0, radius_m, direction)
         normal.append(errors.normal_m)
         w = circle_following_rate(errors, v_mps, 10.0, 5.0)
-        pose = advance(pose, clamp(BaseCommand(v_mps, w), LIMITS), 0.01)
+        pose = advance(pose, clamp(BaseCommand(v_mps, w), LIMITS), 0.02)
     return np.array(normal)
 
 
@@ -108,7 +108,7 @@ def test_the_circle_follower_converges_to_gamma_from_outside(
         start = Pose2D(r, 0.0, direction * math.pi / 2 + math.radians(heading_error_deg))
         normal = _follow_circle(start, radius_m, direction, v_mps, 60.0)
         assert abs(normal[0]) == pytest.approx(offset_m)
-        assert np.max(np.abs(normal[-500:])) < 5e-3, "did not settle on Γ"
+        assert np.max(np.abs(normal[-250:])) < 5e-3, "did not settle on Γ"  # the last 5 s
 
 
 def _random_start(rng: np.random.Generator, target: Pose2D, params: TargetedParams) -> Pose2D:

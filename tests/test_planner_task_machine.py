@@ -204,6 +204,19 @@ def test_a_selection_not_on_offer_is_ignored_and_counted() -> None:
     assert "not on offer" in t.detail and m.wrong_selections == 1
 
 
+def test_wrong_selections_in_a_row_fail_with_bci_wrong_command() -> None:
+    m = drink_at("body_parts")
+    m.on_intent("user_forearm")
+    m.on_intent("user_head")  # a valid one resets the run of wrong ones
+    assert m.state == "targeted_navigation"
+    m.on_stop()  # halted: directions on offer
+    assert m.on_intent("can").state == "halted"
+    assert m.on_intent("user_head").state == "halted"
+    t = m.on_intent("cup")
+    assert (t.state, t.reason) == ("failed", "bci_wrong_command")
+    assert t.action == Action("halt", reason="bci_wrong_command")
+
+
 def test_no_valid_selection_for_the_timeout_fails_with_bci_timeout() -> None:
     m = TaskMachine("drink", selection_timeout_s=20.0)
     m.start(0.0)

@@ -16,8 +16,9 @@ raise_arm: directional_navigation --marker seen--> body_parts --user_forearm--> 
 anywhere else it halts the robot (state ``halted``, reason ``stop_selected``), from where the
 directional stimuli let the user drive on. A failure (:data:`FAILURE_REASONS`) ends in ``failed``:
 the base halted, the arm motion stopped, the reason on ``planner/state``. A selection that is not
-on offer is ignored (counted); no valid selection for ``selection_timeout_s`` in a state that waits
-for one fails with ``bci_timeout``.
+on offer is ignored (counted); ``max_wrong_selections`` of them in a row fail with
+``bci_wrong_command``, and no valid selection for ``selection_timeout_s`` in a state that waits for
+one fails with ``bci_timeout``.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ ActionKind = Literal[
     "close_gripper", "lift", "hold", "lower", "return", "halt",
 ]  # fmt: skip
 FAILURE_REASONS = (
-    "bci_timeout", "detection_lost", "grasp_slipped", "out_of_reach", "motion_failed", "motion_timeout",
+    "bci_timeout", "bci_wrong_command", "detection_lost", "grasp_slipped", "out_of_reach", "motion_failed", "motion_timeout",
     "navigation_failed",
 )  # fmt: skip
 STOP_REASON = "stop_selected"
@@ -91,26 +92,31 @@ class Transition:
 @dataclass
 class TaskMachine:
     """The state machine of one ``task``; ``objects`` the recognised objects offered at the start
-    (more come with :meth:`on_objects_seen`), ``selection_timeout_s`` [s], ``hold_s`` how long the
-    raised arm is held [s]."""
+    (more come with :meth:`on_objects_seen`), ``selection_timeout_s`` [s], ``max_wrong_selections``
+    in a row before failing, ``hold_s`` how long the raised arm is held [s]."""
 
     task: Task = "drink"
     objects: tuple[str, ...] = ("can",)
     selection_timeout_s: float = 60.0
+    max_wrong_selections: int = 3
     hold_s: float = 5.0
     state: str = field(init=False, default="idle")
     target: str = field(init=False, default="")
     held_object: str = field(init=False, default="")
     reason: str = field(init=False, default="")
     wrong_selections: int = field(init=False, default=0)
+    _wrong_in_a_row: int = field(init=False, default=0)
     now_s: float = field(init=False, default=0.0)
     _entered_s: float = field(init=False, default=0.0)
 
     def __post_init__(self) -> None:
         if self.task not in ("drink", "raise_arm"):
             raise ValueError(f"unknown task {self.task!r}; choose 'drink' or 'raise_arm'")
-        if not (self.selection_timeout_s > 0 and self.hold_s > 0):
-            raise ValueError(f"timeouts must be > 0 [s], got {self.selection_timeout_s}, {self.hold_s}")
+        if not (self.selection_timeout_s > 0 and self.hold_s > 0 and self.max_wrong_selections >= 1):
+            raise ValueError(
+                f"need selection_timeout_s > 0, hold_s > 0 [s] and max_wrong_selections >= 1, got "
+                f"{self.selection_timeout_s}, {self.hold_s}, {self.max_wrong_selections}"
+            )
 
     # --- what the HMD shows -------------------------------------------------------------------
     def display(self) -> DisplayKind:
@@ -169,7 +175,11 @@ class TaskMachine:
             return self.on_stop()
         if target not in self.offer():
             self.wrong_selections += 1
+            self._wrong_in_a_row += 1
+            if self._wrong_in_a_row >= self.max_wrong_selections:
+                return self.on_failure("bci_wrong_command")
             return self.snapshot(changed=False, detail=f"ignored {target!r}: not on offer {list(self.offer())}")
+        self._wrong_in_a_row = 0
         if self.state == "object_manipulation":
             self.target = target
             return self._enter("grasping", Action("grasp", object_id=target), f"grasping the {target}")
