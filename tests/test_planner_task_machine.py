@@ -275,3 +275,17 @@ def test_planner_state_fields_fill_the_schema() -> None:
     fields = drink_at("body_parts").snapshot().planner_state_fields()
     state = PlannerState(header=Header(stamp_ns=0, frame_id="map", seq=0), **fields)  # type: ignore[arg-type]
     assert state.display == "body_parts" and state.offer == ["user_head", "stop"]
+
+
+@pytest.mark.parametrize("state", DRINK_STATES)
+def test_a_stop_selection_halts_a_walking_base_within_one_step_in_every_state(state: str) -> None:
+    from services.planner.commands import STOP, BaseCommand
+    from services.planner.step_gate import StepGate
+
+    m = drink_at(state)
+    gate = StepGate(period_s=0.7, initial=BaseCommand(0.1, 0.0))  # walking when stop is selected
+    action = m.on_intent("stop").action
+    assert action.kind in ("halt", "navigate_directional")
+    assert action.kind == "halt" or action.direction == "stop"
+    gate.request(STOP, now_s=3.01)
+    assert gate.current(3.01 + 0.7).is_stop
