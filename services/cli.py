@@ -19,6 +19,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "echo": ("services.introspect.echo", "print the messages on a key"),
     "probe": ("services.introspect.probe", "a minimal service: liveliness token and heartbeat only"),
     "schemas": ("schemas.export", "export JSON Schemas and docs/topics.md from the registry"),
+    "export": ("services.export.main", "write a recording's data in another format (`export eeg` -> EDF+)"),
     "demo": ("services.demo", "the README's main job"),
     "acl": ("services.acl.main", "generate router access control, credentials and TLS certificates"),
     # simulation
@@ -28,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     # BCI
     "eeg": ("services.eeg.main", "synthesise 8-channel EEG from what the user attends"),
     "ssvep": ("services.ssvep.main", "decode SSVEP from EEG into intents"),
+    "lsl-out": ("services.lsl.out", "publish the bus's EEG, stimuli, attention and intents as LSL streams"),
     "ui": ("services.ui.main", "the HMD view and the stimuli on offer (and `ui snapshot`)"),
     "user": ("services.user.main", "the simulated user following a scenario script"),
     "limb": ("services.limbs.main", "one limb controller (eyes, head, torso, arm) at 200 Hz"),

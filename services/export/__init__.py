@@ -1,0 +1,1 @@
+"""``surrogate export``: a recording's data in the formats of other fields' tools."""
