@@ -3,7 +3,8 @@
 Subscribes ``ui/stimuli`` (what flickers, with its phase) and ``user/attention`` (what the
 simulated user looks at) and publishes ``bci/eeg`` chunks whose samples follow sim time: sample
 ``i`` is at ``t0 + i / fs`` where ``t0`` is the first sim-clock reading. The synthesizer sits behind
-:class:`services.eeg.source.EegSource`, so an amplifier stream can replace it.
+:class:`services.eeg.source.EegSource`, and so does an amplifier: ``--source lsl --stream NAME``
+reads a Lab Streaming Layer stream instead (:mod:`services.eeg.lsl_service`).
 """
 
 from __future__ import annotations
@@ -13,12 +14,13 @@ import threading
 from collections.abc import Callable
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from schemas.base import Message
 from schemas.bci import Attention, EegChunk, StimulusSet
 from services.bus_api import Bus
 from services.clock import SimClock
+from services.eeg.montage import CHANNEL_NAMES
 from services.eeg.presets import PRESETS
 from services.eeg.stimuli import timings_from_set
 from services.eeg.subject import SubjectModel
@@ -28,11 +30,17 @@ from services.subscription import Received
 from services.ticks import ticks
 
 log = logging.getLogger("surrogate.eeg")
+EEG_SOURCES = ("synth", "lsl")
 
 
 class EegConfig(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
+    source: str = Field(
+        "synth", description="synth: the synthetic subject; lsl: an amplifier's Lab Streaming Layer stream (--stream)"
+    )
+    stream: str = Field("", description="--source lsl: name of the LSL stream to read")
+    lsl_resolve_timeout_s: float = Field(10.0, gt=0, description="--source lsl: how long to look for the stream [s]")
     subject_seed: int = Field(0, description="seed of the synthetic subject (traits)")
     session_seed: int = Field(0, description="seed of this session's noise")
     preset: str = Field("typical", description=f"SNR preset: one of {sorted(PRESETS)}")
@@ -51,6 +59,19 @@ class EegConfig(BaseModel):
         if value not in PRESETS:
             raise ValueError(f"unknown SNR preset {value!r}; choose one of {sorted(PRESETS)}")
         return value
+
+    @field_validator("source")
+    @classmethod
+    def _known_source(cls, value: str) -> str:
+        if value not in EEG_SOURCES:
+            raise ValueError(f"unknown EEG source {value!r}; choose one of {list(EEG_SOURCES)}")
+        return value
+
+    @model_validator(mode="after")
+    def _stream_named(self) -> EegConfig:
+        if self.source == "lsl" and not self.stream:
+            raise ValueError("--source lsl needs --stream NAME (the LSL stream's name)")
+        return self
 
 
 class EegService:
@@ -151,6 +172,20 @@ class EegService:
 
 
 def run(bus: Bus, cfg: EegConfig, stop: threading.Event) -> None:
+    if cfg.source == "lsl":
+        from services.eeg.lsl_service import run_lsl
+
+        run_lsl(
+            bus,
+            cfg.stream,
+            CHANNEL_NAMES,
+            cfg.sample_rate_hz,
+            cfg.chunk_samples,
+            cfg.loop_period_s,
+            cfg.lsl_resolve_timeout_s,
+            stop,
+        )
+        return
     service = EegService(bus, cfg, bus.sim_clock())
     log.info(
         "subject %d (%s preset, %.1f dB), session %d",
