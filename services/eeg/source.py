@@ -1,10 +1,10 @@
 """What the rest of the stack needs from an EEG source, whether synthetic or a real amplifier.
 
-:class:`services.eeg.synthesizer.EegSynthesizer` implements it. A real amplifier streamed over
-Lab Streaming Layer would implement it with a ``pylsl.StreamInlet``: ``channel_names`` and
-``sample_rate_hz`` from the stream info, ``read(n)`` as a blocking ``pull_chunk`` until ``n``
-samples arrived (transposed to channels × samples, scaled to µV). The service would then stamp chunks
-from the sample count since the first sample rather than pace itself on the sim clock.
+:class:`services.eeg.synthesizer.EegSynthesizer` implements it, paced by the sim clock
+(:class:`services.eeg.main.EegService`), and so does :class:`services.lsl.inlet_source.LslEegSource`,
+an amplifier's Lab Streaming Layer stream paced by the device: there ``read(n)`` returns samples
+already received (``available()`` says how many, up to the next gap) and ``next_sample`` jumps
+forward over a gap in the stream (:class:`services.eeg.lsl_service.LslEegService` publishes it).
 """
 
 from __future__ import annotations
