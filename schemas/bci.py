@@ -80,6 +80,19 @@ class StimulusSet(Stamped):
         return self
 
 
+class CalibrationCue(Stamped):
+    """The HMD cues the user during a calibration block: look at ``stimulus_id`` from now for
+    ``duration_s`` (``""``: rest). ``trial`` counts cues from 0; the block is over when a cue with
+    ``trial == n_trials`` and no stimulus arrives. The decoder fits its model from these cue times
+    (never from the user's gaze, which a real person does not publish)."""
+
+    set_id: Annotated[int, Field(ge=0)]
+    trial: Annotated[int, Field(ge=0)]
+    n_trials: Annotated[int, Field(ge=1)]
+    stimulus_id: str = ""
+    duration_s: Annotated[float, Field(ge=0)] = 0.0
+
+
 class Attention(Stamped):
     """Ground truth for the BCI: which stimulus the simulated user looks at (``""``: none, resting)."""
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 from schemas.base import Message
-from schemas.bci import Attention, EegChunk, Intent, SsvepScores, StimulusSet
+from schemas.bci import Attention, CalibrationCue, EegChunk, Intent, SsvepScores, StimulusSet
 from schemas.foxglove import CameraCalibration, CompressedImage, FrameTransforms, PoseInFrame, PosesInFrame, RawImage
 from schemas.health import ServiceHealth
 from schemas.lockstep import LockstepAck
@@ -251,6 +251,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic("bci/scores", SsvepScores, 8.0, "ssvep", L, "Per-stimulus SSVEP scores for each decoded window."),
     Topic("bci/intent", Intent, None, "ssvep", LL, "A confident selection of one stimulus."),
     Topic("ui/stimuli", StimulusSet, 1.0, "ui", LL, "Stimuli on offer (sent on change and once a second)."),
+    Topic("ui/cue", CalibrationCue, None, "ui", LL, "Calibration block: the stimulus the user is cued to look at."),
     Topic(
         "ui/view",
         CompressedImage,

@@ -32,6 +32,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "lsl-out": ("services.lsl.out", "publish the bus's EEG, stimuli, attention and intents as LSL streams"),
     "ui": ("services.ui.main", "the HMD view and the stimuli on offer (and `ui snapshot`)"),
     "user": ("services.user.main", "the simulated user following a scenario script"),
+    "cue-block": ("services.ui.cue_block", "the HMD of a calibration block: stimuli and cues (in place of ui)"),
+    "cue-follower": ("services.user.cue_follower", "the simulated user of a calibration block (in place of user)"),
     "limb": ("services.limbs.main", "one limb controller (eyes, head, torso, arm) at 200 Hz"),
     "experiment": ("services.experiments.main", "run an experiment and write its report"),
 }

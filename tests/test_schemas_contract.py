@@ -14,7 +14,7 @@ from pydantic import ValidationError
 
 from schemas import export
 from schemas.base import Header, Message, Pose, Quaternion, Time, Vector3
-from schemas.bci import Attention, EegChunk, Intent, SsvepScores, Stimulus, StimulusSet
+from schemas.bci import Attention, CalibrationCue, EegChunk, Intent, SsvepScores, Stimulus, StimulusSet
 from schemas.foxglove import (
     CameraCalibration,
     CompressedImage,
@@ -96,6 +96,7 @@ SAMPLES: dict[type[Message], Message] = {
         ],
     ),
     Attention: Attention(header=H, set_id=3, stimulus_id="can", frequency_hz=6.0, intention="select can"),
+    CalibrationCue: CalibrationCue(header=H, set_id=1, trial=2, n_trials=24, stimulus_id="cal6", duration_s=5.0),
     SsvepScores: SsvepScores(
         header=H,
         set_id=3,
