@@ -311,7 +311,12 @@ def test_lsl_out_streams_every_sample_and_intent_on_sim_time(
     procs = [start(["lsl-out", "--name-prefix", "test-out"], bus_env, tmp_path / "lsl_out.log")]
     bus = open_bus(router)
     try:
-        wait_alive(bus, {"lsl_out"}, procs)
+        clock = bus.publisher("sim/clock")
+        deadline = time.monotonic() + 40
+        while "lsl_out" not in bus.alive_services():  # it creates its streams once the sim clock runs
+            assert time.monotonic() < deadline and procs[0][0].poll() is None, "lsl-out did not come up"
+            clock.publish(Clock(header=clock.header(T0_NS), real_time_factor=1.0))
+            time.sleep(0.2)
         eeg_info = pylsl.resolve_byprop("name", "test-out-eeg", timeout=10)
         markers = {i.name(): i for i in pylsl.resolve_byprop("type", "Markers", minimum=3, timeout=10)}
         assert len(eeg_info) == 1 and eeg_info[0].type() == "EEG"
@@ -320,6 +325,7 @@ def test_lsl_out_streams_every_sample_and_intent_on_sim_time(
         full = eeg_inlet.info(timeout=10)  # a resolved info lacks the description
         assert full.get_channel_labels() == list(CHANNEL_NAMES)
         assert set(full.get_channel_units()) == {"microvolts"} and full.nominal_srate() == FS
+        described_offset = float(full.desc().child("surrogate").child_value("lsl_minus_sim_s"))
         intent_inlet = pylsl.StreamInlet(markers["test-out-intent"])
         stimuli_inlet = pylsl.StreamInlet(markers["test-out-stimuli"])
         for inlet in (eeg_inlet, intent_inlet, stimuli_inlet):
@@ -392,6 +398,7 @@ def test_lsl_out_streams_every_sample_and_intent_on_sim_time(
     sim_s = T0_NS * 1e-9 + np.arange(data.shape[1]) / FS
     offset = np.array(stamps) - sim_s
     assert np.ptp(offset) < 1e-6, "LSL timestamps are not sim time plus one constant"
+    assert offset[0] == pytest.approx(described_offset, abs=1e-6), "the described offset is not the one used"
     assert [m["stimulus_id"] for m in got_markers] == [i.stimulus_id for i in sent_intents]
     assert [m["header"]["stamp_ns"] for m in got_markers] == [i.header.stamp_ns for i in sent_intents]
     marker_offset = np.array(marker_ts) - np.array([i.header.stamp_ns * 1e-9 for i in sent_intents])

@@ -33,6 +33,15 @@ TIME_CORRECTION_EVERY_S = 5.0
 """How often (wall clock) the inlet's clock offset is re-estimated."""
 
 
+def _described_offset(info: object) -> float | None:
+    text = info.desc().child("surrogate").child_value("lsl_minus_sim_s")  # type: ignore[attr-defined]
+    try:
+        return float(text) if text else None
+    except ValueError:
+        log.warning("ignoring desc/surrogate/lsl_minus_sim_s %r: not a number", text)
+        return None
+
+
 class StreamNotFound(RuntimeError):
     """No LSL stream of that name answered in time."""
 
@@ -60,6 +69,8 @@ class LslEegSource:
         self.rate_in_hz = float(info.nominal_srate())
         if self.rate_in_hz <= 0:
             raise ValueError(f"LSL stream {self.stream_name!r} has an irregular rate; EEG needs a nominal rate")
+        self.sender_lsl_minus_sim_s = _described_offset(info)
+        """``t_lsl - t_sim`` [s] in the sender's clock, when the stream says so (``surrogate lsl-out``)."""
         labels = info.get_channel_labels() or []
         self._columns = pick_channels(labels, montage, f"LSL stream {self.stream_name!r}")
         self._to_uv = microvolt_factors(info.get_channel_units(), self._columns, f"LSL stream {self.stream_name!r}")
@@ -137,6 +148,18 @@ class LslEegSource:
         if self._t_first is None:
             raise RuntimeError("no sample received yet")
         return self._t_first + index / self.rate_out_hz
+
+    @property
+    def clock_correction_s(self) -> float:
+        """The current ``time_correction()``: receiver's clock minus sender's [s]."""
+        return self._offset_s
+
+    @property
+    def last_input_time(self) -> float:
+        """Corrected LSL time of the newest input sample received [s] (receiver's ``local_clock()``)."""
+        if self._last_t is None:
+            raise RuntimeError("no sample received yet")
+        return self._last_t
 
     @property
     def started(self) -> bool:

@@ -13,13 +13,14 @@ Streams (names ``PREFIX-*``, default prefix ``surrogate``; source ids the same):
 Every marker is the message exactly as on the bus (``model_dump_json``: ``stimulus_id``,
 ``header.stamp_ns``, ...), so a reader needs no other convention.
 
-Time. LSL timestamps are sim time shifted by one constant: ``t_lsl = t_sim + offset`` with
-``offset = pylsl.local_clock() - t_sim`` taken when the first message arrives. So intervals in LSL
-time are intervals in sim time exactly, and a marker and the EEG sample at the same sim time
-carry the same LSL timestamp; EEG sample ``j`` of a chunk stamped ``s`` is at ``s + j / fs``
-(``+ offset``). At real-time factor 1 LSL time also tracks ``local_clock()``. The offset is
-logged at INFO (it is fixed when the first message arrives, after the streams were created, so it
-cannot go into their descriptions). The bridge reads ``user/attention`` (evaluation-only ground
+Time. LSL timestamps are sim time shifted by one constant: ``t_lsl = t_sim + offset``, fixed at
+start-up as ``offset = pylsl.local_clock() - t_sim_now`` (the newest sim-clock reading advanced by
+the wall time since it arrived; the bridge waits for the clock before it creates its streams) and
+written into every stream's description as ``desc/surrogate/lsl_minus_sim_s``, so a reader (and
+``surrogate eeg --source lsl``) maps timestamps back onto sim time exactly. Intervals in LSL time
+are intervals in sim time; a marker and the EEG sample at the same sim time carry the same LSL
+timestamp; EEG sample ``j`` of a chunk stamped ``s`` is at ``s + j / fs + offset``. At real-time
+factor 1 LSL time also tracks ``local_clock()``. The bridge reads ``user/attention`` (evaluation-only ground
 truth), so it runs with the ``evaluator`` role.
 """
 
@@ -27,6 +28,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -35,6 +37,7 @@ from schemas.base import Message
 from schemas.bci import Attention, EegChunk, Intent, StimulusSet
 from schemas.registry import topic
 from services.bus_api import Bus
+from services.clock import SimClock
 from services.eeg.montage import CHANNEL_NAMES
 from services.runtime import service_main
 from services.subscription import Received
@@ -58,7 +61,15 @@ class LslOutConfig(BaseModel):
     sample_rate_hz: float = Field(256.0, gt=0, description="nominal rate of the EEG stream [Hz]")
 
 
-def eeg_stream_info(name: str, channels: list[str], sample_rate_hz: float) -> object:
+OFFSET_FIELD = ("surrogate", "lsl_minus_sim_s")
+"""Where a stream's description carries ``t_lsl - t_sim`` [s] (``desc/surrogate/lsl_minus_sim_s``)."""
+
+
+def _describe_offset(info: object, offset_s: float) -> None:
+    info.desc().append_child(OFFSET_FIELD[0]).append_child_value(OFFSET_FIELD[1], repr(offset_s))  # type: ignore[attr-defined]
+
+
+def eeg_stream_info(name: str, channels: list[str], sample_rate_hz: float, offset_s: float) -> object:
     import pylsl
 
     info = pylsl.StreamInfo(name, "EEG", len(channels), sample_rate_hz, pylsl.cf_float32, name)
@@ -66,22 +77,24 @@ def eeg_stream_info(name: str, channels: list[str], sample_rate_hz: float) -> ob
     info.set_channel_units(["microvolts"] * len(channels))
     info.set_channel_types(["EEG"] * len(channels))
     info.desc().append_child_value("manufacturer", "Surrogate")
+    _describe_offset(info, offset_s)
     return info
 
 
-def marker_stream_info(name: str, key: str) -> object:
+def marker_stream_info(name: str, key: str, offset_s: float) -> object:
     import pylsl
 
     info = pylsl.StreamInfo(name, "Markers", 1, pylsl.IRREGULAR_RATE, pylsl.cf_string, name)
     info.desc().append_child_value("key", key)
     info.desc().append_child_value("encoding", "json")
+    _describe_offset(info, offset_s)
     return info
 
 
 class LslOut:
     """Outlets created at start; messages pushed from the bus's delivery thread as they arrive."""
 
-    def __init__(self, bus: Bus, cfg: LslOutConfig) -> None:
+    def __init__(self, bus: Bus, cfg: LslOutConfig, offset_s: float) -> None:
         import pylsl
 
         self._pylsl = pylsl
@@ -89,13 +102,12 @@ class LslOut:
         if not self.channels:
             raise ValueError("--channels is empty")
         self.sample_rate_hz = cfg.sample_rate_hz
-        self._lock = threading.Lock()
-        self._offset_s: float | None = None
+        self.offset_s = offset_s
         self.eeg_outlet = pylsl.StreamOutlet(
-            eeg_stream_info(f"{cfg.name_prefix}-eeg", self.channels, cfg.sample_rate_hz)
+            eeg_stream_info(f"{cfg.name_prefix}-eeg", self.channels, cfg.sample_rate_hz, offset_s)
         )
         self.marker_outlets = {
-            suffix: pylsl.StreamOutlet(marker_stream_info(f"{cfg.name_prefix}-{suffix}", key))
+            suffix: pylsl.StreamOutlet(marker_stream_info(f"{cfg.name_prefix}-{suffix}", key, offset_s))
             for suffix, key in MARKER_KEYS.items()
         }
         self._last_set_id: int | None = None
@@ -110,12 +122,8 @@ class LslOut:
         ]
 
     def lsl_time(self, sim_s: float) -> float:
-        """LSL timestamp of sim time ``sim_s`` [s] (the offset is fixed by the first message)."""
-        with self._lock:
-            if self._offset_s is None:
-                self._offset_s = self._pylsl.local_clock() - sim_s
-                log.info("LSL time = sim time + %.6f s", self._offset_s)
-            return sim_s + self._offset_s
+        """LSL timestamp of sim time ``sim_s`` [s]."""
+        return sim_s + self.offset_s
 
     def _on_eeg(self, item: Received[Message]) -> None:
         msg = item.message
@@ -162,8 +170,25 @@ class LslOut:
             sub.close()
 
 
+def sim_now_s(clock: SimClock) -> float:
+    """The newest sim-clock reading advanced by the wall time since it arrived (at most 50 ms: a
+    clock that says nothing for longer is paused, not running) [s]."""
+    since = time.monotonic() - (clock.last_wall_s or time.monotonic())
+    ahead = min(max(0.0, since), 0.05) * clock.real_time_factor
+    return clock.now_s() + ahead
+
+
 def run(bus: Bus, cfg: LslOutConfig, stop: threading.Event) -> None:
-    bridge = LslOut(bus, cfg)
+    import pylsl
+
+    clock = bus.sim_clock()
+    while not clock.wait_started(timeout=5.0):
+        log.info("waiting for the sim clock (sim/clock) before creating the LSL streams")
+        if stop.is_set():
+            return
+    offset_s = pylsl.local_clock() - sim_now_s(clock)
+    bridge = LslOut(bus, cfg, offset_s)
+    log.info("LSL time = sim time + %.6f s", offset_s)
     bus.ready()  # outlets and subscriptions exist: the liveliness token may appear
     log.info(
         "LSL streams %s-eeg (%d channels, %g Hz) and %s",
