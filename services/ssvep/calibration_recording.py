@@ -124,3 +124,26 @@ def fit_from_recording(
     else:
         model = TRCA(cfg.frequencies_hz, cfg.window_s, fs, ensemble=True, fold_periods=cfg.fold_periods)
     return model.fit(np.stack(epochs), np.array(labels), np.array(phases)), report
+
+
+def calibrate_from_main(recording: str, cfg: CalibrationConfig, out: str, channel_names: tuple[str, ...]) -> int:
+    """``surrogate ssvep calibrate --from FILE``: fit, save, say what was used; 2 with the reason on error."""
+    import sys
+
+    from services.export.eeg_events import NoEeg
+    from services.replay.source import RecordingError
+    from services.ssvep.model_file import save_model
+
+    try:
+        model, report = fit_from_recording(Path(recording), cfg, channel_names)
+    except (CalibrationRecordingError, NoEeg, RecordingError, OSError) as exc:
+        print(f"surrogate ssvep calibrate: {exc}", file=sys.stderr)
+        return 2
+    path = save_model(out, model, channel_names, recording=str(recording), trials=report.trials)
+    left_out = f"; left out: {'; '.join(report.left_out)}" if report.left_out else ""
+    print(
+        f"{cfg.method} model from {recording}: {report.trials} trials "
+        f"({', '.join(f'{f:g} Hz: {k}' for f, k in sorted(report.per_class.items()))}), window {cfg.window_s} s, "
+        f"{len(model.rejected_trials_)} epochs rejected{left_out}; written to {path}"
+    )
+    return 0

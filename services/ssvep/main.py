@@ -325,7 +325,9 @@ def calibrate_main(argv: list[str]) -> int:
     if (args.subject_seed is None) == (args.from_recording is None):
         parser.error("give either --subject-seed N (synthesise the block) or --from FILE.mcap (a recorded block)")
     if args.from_recording is not None:
-        return _calibrate_from(args.from_recording, cfg, args.out)
+        from services.ssvep.calibration_recording import calibrate_from_main
+
+        return calibrate_from_main(args.from_recording, cfg, args.out, _DEFAULTS.channel_names)
     model = calibrate(args.subject_seed, cfg, args.session_seed)
     session = args.subject_seed + CALIBRATION_SESSION_OFFSET if args.session_seed is None else args.session_seed
     path = save_model(
@@ -340,29 +342,6 @@ def calibrate_main(argv: list[str]) -> int:
     print(
         f"{'TDCA' if args.method == 'tdca' else 'eTRCA'} model of subject {args.subject_seed} ({args.preset}, {args.trials_per_class} trials/class, "
         f"window {args.window_s} s, {len(model.rejected_trials_)} epochs rejected) written to {path}"
-    )
-    return 0
-
-
-def _calibrate_from(recording: str, cfg: CalibrationConfig, out: str) -> int:
-    import sys
-    from pathlib import Path
-
-    from services.export.eeg_events import NoEeg
-    from services.replay.source import RecordingError
-    from services.ssvep.calibration_recording import CalibrationRecordingError, fit_from_recording
-
-    try:
-        model, report = fit_from_recording(Path(recording), cfg, _DEFAULTS.channel_names)
-    except (CalibrationRecordingError, NoEeg, RecordingError, OSError) as exc:
-        print(f"surrogate ssvep calibrate: {exc}", file=sys.stderr)
-        return 2
-    path = save_model(out, model, _DEFAULTS.channel_names, recording=str(recording), trials=report.trials)
-    left_out = f"; left out: {'; '.join(report.left_out)}" if report.left_out else ""
-    print(
-        f"{cfg.method} model from {recording}: {report.trials} trials "
-        f"({', '.join(f'{f:g} Hz: {k}' for f, k in sorted(report.per_class.items()))}), window {cfg.window_s} s, "
-        f"{len(model.rejected_trials_)} epochs rejected{left_out}; written to {path}"
     )
     return 0
 
