@@ -239,8 +239,8 @@ def test_lsl_stream_drives_ssvep_like_the_bus_and_a_stall_is_a_gap(
                 tick(T0_NS + round(pushed * 1e9 / DEVICE_FS))
                 if seq % 8 == 0:
                     show_offer()
-            # the amplifier stalls: 2.5 s of wall time without samples, the clock runs on
-            stall_end = time.monotonic() + 2.5
+            # the amplifier stalls: 4 s of wall time without samples (the log says so after 2 s), the clock runs on
+            stall_end = time.monotonic() + 4.0
             while time.monotonic() < stall_end:
                 tick(now["ns"] + 100_000_000)
                 time.sleep(0.1)
