@@ -267,7 +267,16 @@ def calibrate_main(argv: list[str]) -> int:
     """``surrogate ssvep calibrate``: the cued calibration block of one synthetic subject -> model file."""
     d = CalibrationConfig()
     parser = argparse.ArgumentParser(prog="surrogate ssvep calibrate", description=calibrate.__doc__)
-    parser.add_argument("--subject-seed", type=int, required=True, help="the subject (as `surrogate eeg --seed`)")
+    parser.add_argument(
+        "--subject-seed", type=int, default=None, help="the synthetic subject (as `surrogate eeg --seed`); or --from"
+    )
+    parser.add_argument(
+        "--from",
+        dest="from_recording",
+        default=None,
+        help="fit from a recorded calibration block (MCAP: bci/eeg, ui/stimuli, ui/cue from `surrogate cue-block`) "
+        "instead of synthesising one",
+    )
     parser.add_argument(
         "--method",
         default=d.method,
@@ -313,6 +322,12 @@ def calibrate_main(argv: list[str]) -> int:
         epoch_s=args.epoch_s,
         fold_periods=not args.no_fold,
     )
+    if (args.subject_seed is None) == (args.from_recording is None):
+        parser.error("give either --subject-seed N (synthesise the block) or --from FILE.mcap (a recorded block)")
+    if args.from_recording is not None:
+        from services.ssvep.calibration_recording import calibrate_from_main
+
+        return calibrate_from_main(args.from_recording, cfg, args.out, _DEFAULTS.channel_names)
     model = calibrate(args.subject_seed, cfg, args.session_seed)
     session = args.subject_seed + CALIBRATION_SESSION_OFFSET if args.session_seed is None else args.session_seed
     path = save_model(
