@@ -17,20 +17,21 @@ from sim.robot import CAMERA_NAME, PALM_SITES
 BASE_FRAME = "base"
 ODOM_FRAME = "odom"
 WORLD_FRAME = "world"
+MAP_FRAME = "map"
+"""Vision's map frame: ``odom`` at the first camera frame, by definition (docs/vision.md), so
+``sim/tf`` joins it to ``odom`` with the identity."""
 OPTICAL_FRAME = "head_camera_optical"
 
 ROBOT_FRAMES: dict[str, tuple[str, str]] = {
-    "chest": ("body", "chest"),
-    "head": ("body", "head"),
     OPTICAL_FRAME: ("camera", CAMERA_NAME),
-    "l_hand": ("body", "l_hand"),
-    "r_hand": ("body", "r_hand"),
     "l_palm": ("site", PALM_SITES["left"]),
     "r_palm": ("site", PALM_SITES["right"]),
 }
-"""Frames published on ``sim/tf`` relative to ``base`` (x forward, y left, z up). ``l_hand`` /
-``r_hand`` are the URDF hand frames the wrist wrenches are expressed in; ``*_palm`` lies in front
-of the palm where a held can's centre is."""
+"""Frames that are not links, published on ``sim/tf`` relative to ``base`` (x forward, y left, z
+up); ``*_palm`` lies in front of the palm where a held can's centre is. The links (``chest``,
+``head``, ``l_hand`` / ``r_hand``, the URDF hand frames the wrist wrenches are expressed in, and
+every other one) are published in their parent link (:mod:`services.sim.link_frames`), under
+``base → root_link``."""
 
 TRUTH_SOURCES: dict[str, tuple[str, str]] = {
     "base": ("site", "base_frame"),

@@ -9,32 +9,49 @@ from collections.abc import Mapping
 import mujoco
 import numpy as np
 
-from schemas.base import Message, Pose, Quaternion, Vector3
-from schemas.foxglove import FrameTransform, FrameTransforms, PoseInFrame, Time
+from schemas.base import Header, Message, Pose, Quaternion, Vector3
+from schemas.foxglove import FrameTransforms, PoseInFrame
 from schemas.registry import TRUTH_ENTITIES
 from schemas.robot import HANDS, Clock, GraspState, Hand, JointState, Odometry, SimState, Wrench
 from services.bus_api import Bus, Publisher
 from services.sim.camera import MUJOCO_TO_OPTICAL
 from services.sim.frames import (
     BASE_FRAME,
+    MAP_FRAME,
     ODOM_FRAME,
     WORLD_FRAME,
     PoseXyzw,
     planar_odometry,
+    relative,
     robot_frames,
     truth_poses,
+    world_pose,
 )
 from services.sim.grasp import ContactGrasp
+from services.sim.link_frames import LinkTree
 from services.sim.physics import Simulation
 from services.sim.wrench import WristWrench
-from sim.robot import CAMERA_NAME
+from sim.icub import urdf_path
+from sim.robot import CAMERA_NAME, ROOT_BODY
 from sim.scene import SceneConfig
+
+FIXED_LINKS_EVERY = 50
+"""``sim/tf`` carries the links fixed to their parent (180 of the iCub's 213) in one message of
+this many (1 Hz at 50 Hz), and in the first; the moving ones and the rest in every message."""
 
 
 def _pose(p: PoseXyzw) -> Pose:
     x, y, z = (float(v) for v in p.position)
     qx, qy, qz, qw = (float(v) for v in p.quaternion)
     return Pose(position=Vector3(x=x, y=y, z=z), orientation=Quaternion(x=qx, y=qy, z=qz, w=qw))
+
+
+def _rotation(quaternion_xyzw: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation matrix of a unit quaternion ``[x, y, z, w]``."""
+    x, y, z, w = (float(v) for v in quaternion_xyzw)
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, np.array([w, x, y, z]))
+    return mat.reshape(3, 3)
 
 
 def _vec(v: np.ndarray) -> Vector3:
@@ -57,6 +74,9 @@ class SimOutputs:
         self.grasps = grasps
         self.wrenches = wrenches
         self._camera_id = sim.model.camera(CAMERA_NAME).id
+        self.links = LinkTree(sim.model, urdf_path(scene.robot))
+        self._tf_count = 0
+        self._world_from_odom: PoseXyzw | None = None
         self._pub: dict[str, Publisher[Message]] = {
             "clock": bus.publisher("sim/clock"),
             "state": bus.publisher("sim/state"),
@@ -127,32 +147,58 @@ class SimOutputs:
         v = float(np.cos(heading) * vel[0] + np.sin(heading) * vel[1])
         return planar_odometry(self.scene.robot_yaw, dx, dy, dyaw), v, float(vel[2])
 
+    def frame_transforms(self, stamp: int, header: Header) -> FrameTransforms:
+        """The tree of ``sim/tf`` at ``stamp`` [ns]: ``world → odom`` (the base's pose when the first
+        transforms are published, which odometry starts from; constant), ``odom → map``
+        (identity), ``odom → base``, ``base → root_link`` and every link in its parent link, and
+        ``base →`` the frames that are not links (camera optical frame, palms). Built as plain
+        data and validated once: ~40 transforms at 50 Hz stay cheap in the 200 Hz loop."""
+        m, d = self.sim.model, self.sim.data
+        odom, _, _ = self.odometry()
+        base_in_world = world_pose(m, d, "site", "base_frame")
+        if self._world_from_odom is None:  # odom is the start pose: world_T_base · (odom_T_base)⁻¹ once
+            odom_rot = _rotation(odom.quaternion)
+            start_rot = base_in_world[1] @ odom_rot.T
+            self._world_from_odom = relative(
+                (np.zeros(3), np.eye(3)), (base_in_world[0] - start_rot @ odom.position, start_rot)
+            )
+        stamp_fields = {"sec": stamp // 1_000_000_000, "nsec": stamp % 1_000_000_000}
+        rows: list[dict[str, object]] = []
+
+        def add(parent: str, child: str, position: np.ndarray, quaternion: np.ndarray) -> None:
+            x, y, z = (float(v) for v in position)
+            qx, qy, qz, qw = (float(v) for v in quaternion)
+            rows.append(
+                {
+                    "timestamp": stamp_fields,
+                    "parent_frame_id": parent,
+                    "child_frame_id": child,
+                    "translation": {"x": x, "y": y, "z": z},
+                    "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
+                }
+            )
+
+        add(WORLD_FRAME, ODOM_FRAME, self._world_from_odom.position, self._world_from_odom.quaternion)
+        add(ODOM_FRAME, MAP_FRAME, np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]))
+        add(ODOM_FRAME, BASE_FRAME, odom.position, odom.quaternion)
+        root = relative(base_in_world, world_pose(m, d, "body", ROOT_BODY))
+        add(BASE_FRAME, ROOT_BODY, root.position, root.quaternion)
+        for frame, pose in robot_frames(m, d).items():
+            add(BASE_FRAME, frame, pose.position, pose.quaternion)
+        parts = [self.links.moving_poses(d)]
+        if self._tf_count % FIXED_LINKS_EVERY == 0:
+            parts.append(self.links.fixed_poses())
+        self._tf_count += 1
+        for links in parts:
+            for parent, child, p, q in zip(links.parent, links.child, links.position, links.quaternion, strict=True):
+                add(parent, child, p, q)
+        return FrameTransforms.model_validate({"header": header, "transforms": rows})
+
     def publish_frames(self, stamp: int) -> None:
         m, d = self.sim.model, self.sim.data
-        t = Time.from_ns(stamp)
         odom, v, w = self.odometry()
-        transforms = [
-            FrameTransform(
-                timestamp=t,
-                parent_frame_id=ODOM_FRAME,
-                child_frame_id=BASE_FRAME,
-                translation=_pose(odom).position,
-                rotation=_pose(odom).orientation,
-            )
-        ]
-        for frame, pose in robot_frames(m, d).items():
-            p = _pose(pose)
-            transforms.append(
-                FrameTransform(
-                    timestamp=t,
-                    parent_frame_id=BASE_FRAME,
-                    child_frame_id=frame,
-                    translation=p.position,
-                    rotation=p.orientation,
-                )
-            )
         pub = self._pub["tf"]
-        pub.publish(FrameTransforms(header=pub.header(stamp), transforms=transforms))
+        pub.publish(self.frame_transforms(stamp, pub.header(stamp)))
         pub = self._pub["odom"]
         pub.publish(Odometry(header=pub.header(stamp, ODOM_FRAME), pose=_pose(odom), linear_mps=v, angular_radps=w))
         for entity, pose in truth_poses(m, d).items():
