@@ -28,7 +28,7 @@ from services.sim.frames import (
     world_pose,
 )
 from services.sim.grasp import ContactGrasp
-from services.sim.link_frames import LinkTree
+from services.sim.link_frames import LinkPoses, LinkTree
 from services.sim.physics import Simulation
 from services.sim.wrench import WristWrench
 from sim.icub import urdf_path
@@ -152,7 +152,8 @@ class SimOutputs:
         transforms are published, which odometry starts from; constant), ``odom → map``
         (identity), ``odom → base``, ``base → root_link`` and every link in its parent link, and
         ``base →`` the frames that are not links (camera optical frame, palms). Built as plain
-        data and validated once: ~40 transforms at 50 Hz stay cheap in the 200 Hz loop."""
+        data and validated once (faster than building each model): ~45 transforms at 50 Hz stay
+        cheap in the 200 Hz loop."""
         m, d = self.sim.model, self.sim.data
         odom, _, _ = self.odometry()
         base_in_world = world_pose(m, d, "site", "base_frame")
@@ -162,36 +163,43 @@ class SimOutputs:
             self._world_from_odom = relative(
                 (np.zeros(3), np.eye(3)), (base_in_world[0] - start_rot @ odom.position, start_rot)
             )
-        stamp_fields = {"sec": stamp // 1_000_000_000, "nsec": stamp % 1_000_000_000}
-        rows: list[dict[str, object]] = []
-
-        def add(parent: str, child: str, position: np.ndarray, quaternion: np.ndarray) -> None:
-            x, y, z = (float(v) for v in position)
-            qx, qy, qz, qw = (float(v) for v in quaternion)
-            rows.append(
-                {
-                    "timestamp": stamp_fields,
-                    "parent_frame_id": parent,
-                    "child_frame_id": child,
-                    "translation": {"x": x, "y": y, "z": z},
-                    "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
-                }
-            )
-
-        add(WORLD_FRAME, ODOM_FRAME, self._world_from_odom.position, self._world_from_odom.quaternion)
-        add(ODOM_FRAME, MAP_FRAME, np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]))
-        add(ODOM_FRAME, BASE_FRAME, odom.position, odom.quaternion)
         root = relative(base_in_world, world_pose(m, d, "body", ROOT_BODY))
-        add(BASE_FRAME, ROOT_BODY, root.position, root.quaternion)
-        for frame, pose in robot_frames(m, d).items():
-            add(BASE_FRAME, frame, pose.position, pose.quaternion)
-        parts = [self.links.moving_poses(d)]
+        named = [
+            (WORLD_FRAME, ODOM_FRAME, self._world_from_odom),
+            (ODOM_FRAME, MAP_FRAME, PoseXyzw(np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]))),
+            (ODOM_FRAME, BASE_FRAME, odom),
+            (BASE_FRAME, ROOT_BODY, root),
+            *((BASE_FRAME, frame, pose) for frame, pose in robot_frames(m, d).items()),
+        ]
+        parts = [
+            LinkPoses(
+                [p for p, _, _ in named],
+                [c for _, c, _ in named],
+                np.array([pose.position for *_, pose in named]),
+                np.array([pose.quaternion for *_, pose in named]),
+            ),
+            self.links.moving_poses(d),
+        ]
         if self._tf_count % FIXED_LINKS_EVERY == 0:
             parts.append(self.links.fixed_poses())
         self._tf_count += 1
-        for links in parts:
-            for parent, child, p, q in zip(links.parent, links.child, links.position, links.quaternion, strict=True):
-                add(parent, child, p, q)
+        stamp_fields = {"sec": stamp // 1_000_000_000, "nsec": stamp % 1_000_000_000}
+        rows = [
+            {
+                "timestamp": stamp_fields,
+                "parent_frame_id": parent,
+                "child_frame_id": child,
+                "translation": {"x": p[0], "y": p[1], "z": p[2]},
+                "rotation": {"x": q[0], "y": q[1], "z": q[2], "w": q[3]},
+            }
+            for parent, child, p, q in zip(
+                [n for part in parts for n in part.parent],
+                [n for part in parts for n in part.child],
+                np.concatenate([part.position for part in parts]).tolist(),
+                np.concatenate([part.quaternion for part in parts]).tolist(),
+                strict=True,
+            )
+        ]
         return FrameTransforms.model_validate({"header": header, "transforms": rows})
 
     def publish_frames(self, stamp: int) -> None:
