@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "schemas": ("schemas.export", "export JSON Schemas and docs/topics.md from the registry"),
     "demo": ("services.demo", "the README's main job"),
     "acl": ("services.acl.main", "generate router access control, credentials and TLS certificates"),
+    "foxglove": ("services.foxglove.main", "watch the live bus in Foxglove (WebSocket bridge, URDF, layout)"),
     # simulation
     "sim": ("services.sim.main", "the MuJoCo simulator service (and `sim snapshot`)"),
     "camera": ("services.camera.main", "render the RGB-D head camera from the sim's state"),

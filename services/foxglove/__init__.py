@@ -1,0 +1,1 @@
+"""``surrogate foxglove``: the live bus in Foxglove over its WebSocket protocol (foxglove-sdk)."""

@@ -1,0 +1,152 @@
+"""The bus → Foxglove WebSocket bridge: advertise every key as it appears, forward what is watched.
+
+Threads and what each may cost:
+
+- the bus's transport thread runs :meth:`Bridge.on_sample`: it advertises a new key (once) and,
+  only if some client subscribed to that key, appends the raw bytes to the key's slot
+  (:class:`services.foxglove.latest.LatestSlots`); nothing else, so the bridge never delays the
+  bus nor any other subscriber;
+- the forwarding thread (:meth:`Bridge.forward`) reads each sample's sim-time stamp (validating
+  small messages), hands it to the SDK (``Channel.log``: a non-blocking copy into each
+  subscribed client's queue) and broadcasts the sim time;
+- the SDK's own runtime writes to each client; a client that stops reading has its queue
+  bounded by ``message_backlog_size`` (the SDK drops the oldest data message when it is full), so
+  it keeps the newest messages and never holds up another client.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import Counter
+
+import foxglove
+from foxglove.websocket import Capability, ChannelView, Client, ServerListener
+
+from services.bus_api import Bus
+from services.foxglove.assets import PackageFiles
+from services.foxglove.channels import VALIDATE_MAX_BYTES, ChannelBook, PayloadError, stamp_ns
+from services.foxglove.config import FoxgloveConfig
+from services.foxglove.latest import LatestSlots
+
+TIME_PERIOD_S = 0.1
+"""How often the server's time (the newest sim-time stamp forwarded) is broadcast [s]."""
+log = logging.getLogger("surrogate.foxglove")
+
+
+class Bridge(ServerListener):
+    """A running Foxglove WebSocket server fed from ``bus`` (which must read ``truth/**``: role
+    ``evaluator``, as the recorder). Also the SDK's server listener."""
+
+    def __init__(self, bus: Bus, cfg: FoxgloveConfig) -> None:
+        self.bus, self.cfg = bus, cfg
+        self.book = ChannelBook(bus.namespace, cfg.depth)
+        self.slots = LatestSlots(self._depth_of)
+        self.files = PackageFiles(cfg.robot)
+        self._watchers: Counter[str] = Counter()
+        self._clients: dict[int, set[str]] = {}
+        self._lock = threading.Lock()
+        self.invalid_logged: Counter[str] = Counter()
+        self.newest_stamp_ns = 0
+        self.server = foxglove.start_server(
+            name=f"surrogate {bus.namespace}",
+            host=cfg.host,
+            port=cfg.port,
+            capabilities=[Capability.Time],
+            server_listener=self,
+            asset_handler=self.files.fetch_asset,
+            message_backlog_size=cfg.backlog,
+        )
+        self.port = self.server.port
+        self._cancel = bus.subscribe_raw("**", self.on_sample)
+
+    # -- the bus's thread --------------------------------------------------------------------
+    def on_sample(self, key: str, payload: bytes) -> None:
+        entry = self.book.get(key)
+        if entry is not None and self._watchers[key] > 0:
+            self.slots.put(key, payload)
+
+    def _depth_of(self, key: str) -> int:
+        entry = self.book.known(key)
+        return entry.depth if entry is not None else 1
+
+    # -- the SDK's listener callbacks ---------------------------------------------------------
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
+        entry = self.book.by_id(channel.id)
+        if entry is None:
+            return
+        with self._lock:
+            self._watchers[entry.key] += 1
+            self._clients.setdefault(client.id, set()).add(entry.key)
+        log.info("client %d subscribed to %s", client.id, entry.key)
+
+    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
+        """Also called for each of a client's channels when it disconnects, cleanly or not."""
+        entry = self.book.by_id(channel.id)
+        if entry is None:
+            return
+        with self._lock:
+            self._watchers[entry.key] = max(0, self._watchers[entry.key] - 1)
+            keys = self._clients.get(client.id, set())
+            keys.discard(entry.key)
+            if not keys:
+                self._clients.pop(client.id, None)
+            nobody = self._watchers[entry.key] == 0
+        if nobody:
+            self.slots.forget(entry.key)
+        log.info(
+            "client %d unsubscribed from %s (or left)%s",
+            client.id,
+            entry.key,
+            "; nobody watches it now" if nobody else "",
+        )
+
+    def watched(self) -> dict[str, int]:
+        with self._lock:
+            return {k: n for k, n in self._watchers.items() if n > 0}
+
+    # -- the forwarding thread ----------------------------------------------------------------
+    def forward(self, stop: threading.Event) -> None:
+        """Hand stored samples to the server until ``stop`` is set."""
+        last_time_s = 0.0
+        while not stop.is_set():
+            for sample in self.slots.take(timeout_s=TIME_PERIOD_S):
+                entry = self.book.known(sample.key)
+                if entry is None or self._watchers[sample.key] == 0:
+                    continue
+                try:
+                    validate = len(sample.payload) <= VALIDATE_MAX_BYTES
+                    stamp = stamp_ns(sample.key, sample.payload, validate, self.bus.namespace)
+                except PayloadError as exc:
+                    entry.invalid += 1
+                    self._log_invalid(exc)
+                    continue
+                entry.channel.log(sample.payload, log_time=stamp)
+                entry.forwarded += 1
+                self.newest_stamp_ns = max(self.newest_stamp_ns, stamp)
+            now = time.monotonic()
+            if self.newest_stamp_ns and now - last_time_s >= TIME_PERIOD_S:
+                self.server.broadcast_time(self.newest_stamp_ns)
+                last_time_s = now
+
+    def _log_invalid(self, exc: PayloadError) -> None:
+        self.invalid_logged[exc.key] += 1
+        n = self.invalid_logged[exc.key]
+        if n in (1, 10, 100) or n % 1000 == 0:
+            log.warning("not forwarded (%d on this key): %s", n, exc)
+
+    def summary(self) -> str:
+        entries = self.book.entries()
+        forwarded = sum(e.forwarded for e in entries)
+        invalid = sum(e.invalid for e in entries)
+        dropped = sum(self.slots.dropped.values())
+        return (
+            f"{len(entries)} channels advertised, {forwarded} messages forwarded, {invalid} invalid, "
+            f"{dropped} replaced by newer ones before forwarding, {len(self.book.unknown)} unknown keys"
+        )
+
+    def close(self) -> None:
+        self._cancel()
+        self.server.stop()
+        self.book.close()
