@@ -32,7 +32,7 @@ from services.sim.link_frames import LinkPoses, LinkTree
 from services.sim.physics import Simulation
 from services.sim.wrench import WristWrench
 from sim.icub import urdf_path
-from sim.robot import CAMERA_NAME, ROOT_BODY
+from sim.robot import CAMERA_NAME, HAND_BODIES, ROOT_BODY
 from sim.scene import SceneConfig
 
 FIXED_LINKS_EVERY = 50
@@ -97,7 +97,8 @@ class SimOutputs:
     def publish_grasps(self, stamp: int) -> None:
         for h in HANDS:
             pub = self._pub[f"grasp_{h}"]
-            pub.publish(GraspState(header=pub.header(stamp, h), hand=h, holding=self.grasps[h].holding))
+            header = pub.header(stamp, HAND_BODIES[h])  # the hand's link: a frame of sim/tf
+            pub.publish(GraspState(header=header, hand=h, holding=self.grasps[h].holding))
 
     def publish_render_state(self, stamp: int) -> None:
         """``sim/state`` for ``surrogate camera``: qpos and the camera's twist (motion blur)."""
