@@ -23,6 +23,11 @@ services:
     restart: {policy: on-failure, backoff_initial_s: 0.1, backoff_max_s: 2}
     stop_timeout_s: 10
     stop_last: true
+  foxglove:
+    description: live view in Foxglove (ws://localhost:8765, layout compose/foxglove/surrogate-layout.json); leave out with --except foxglove
+    command: [surrogate, foxglove, --port, "${SURROGATE_FOXGLOVE_PORT:-8765}", --assets-port, "${SURROGATE_FOXGLOVE_ASSETS_PORT:-8766}"]
+    depends_on: [router]
+    restart: {policy: on-failure, backoff_initial_s: 0.5, backoff_max_s: 5, max_restarts: 5}
   sim:
     command: [surrogate, sim]
     depends_on: [router, recorder]

@@ -49,17 +49,28 @@ class Bridge(ServerListener):
         self._lock = threading.Lock()
         self.invalid_logged: Counter[str] = Counter()
         self.newest_stamp_ns = 0
-        self.server = foxglove.start_server(
-            name=f"surrogate {bus.namespace}",
-            host=cfg.host,
-            port=cfg.port,
-            capabilities=[Capability.Time],
-            server_listener=self,
-            asset_handler=self.files.fetch_asset,
-            message_backlog_size=cfg.backlog,
-        )
+        self.server = self._start(cfg.port)
         self.port = self.server.port
         self._cancel = bus.subscribe_raw("**", self.on_sample)
+
+    def _start(self, port: int) -> foxglove.WebSocketServer:
+        """The server on ``port``; on a free one (said in the log) if that one is taken, so a
+        stack is not stopped by a busy viewer port."""
+        try:
+            return foxglove.start_server(
+                name=f"surrogate {self.bus.namespace}",
+                host=self.cfg.host,
+                port=port,
+                capabilities=[Capability.Time],
+                server_listener=self,
+                asset_handler=self.files.fetch_asset,
+                message_backlog_size=self.cfg.backlog,
+            )
+        except RuntimeError as exc:
+            if port == 0:
+                raise
+            log.warning("cannot listen on %s:%d (%s); using a free port instead", self.cfg.host, port, exc)
+            return self._start(0)
 
     # -- the bus's thread --------------------------------------------------------------------
     def on_sample(self, key: str, payload: bytes) -> None:

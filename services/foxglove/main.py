@@ -38,7 +38,7 @@ def run(bus: Bus, cfg: FoxgloveConfig, stop: threading.Event) -> None:
 
     foxglove.set_log_level(logging.getLogger("surrogate").getEffectiveLevel())  # client (dis)connections
     bridge = Bridge(bus, cfg)
-    assets = AssetServer(bridge.files, cfg.host, cfg.assets_port).start() if cfg.assets_port else None
+    assets = _asset_server(bridge.files, cfg) if cfg.assets_port else None
     bus.ready()
     log.info(
         "Foxglove: open ws://%s:%d (Open connection > Foxglove WebSocket); URDF %s",
@@ -53,6 +53,19 @@ def run(bus: Bus, cfg: FoxgloveConfig, stop: threading.Event) -> None:
         if assets is not None:
             assets.stop()
         log.info("foxglove bridge: %s", bridge.summary())
+
+
+def _asset_server(files: PackageFiles, cfg: FoxgloveConfig) -> AssetServer:
+    try:
+        return AssetServer(files, cfg.host, cfg.assets_port).start()
+    except OSError as exc:
+        log.warning(
+            "cannot serve assets on %s:%d (%s); using a free port, which the shipped layout's URDF URL does not name",
+            cfg.host,
+            cfg.assets_port,
+            exc,
+        )
+        return AssetServer(files, cfg.host, 0).start()
 
 
 def assets_main(argv: list[str]) -> int:

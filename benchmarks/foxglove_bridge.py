@@ -1,0 +1,316 @@
+"""What ``surrogate foxglove`` costs the bus, and what a Foxglove client gets from it.
+
+1. ``stalled_client``: the bus latency benchmark's paced phases (``bus_latency._run`` without
+   ping-pong: 200 Hz ~300 B joint states and 307 KB camera images, one way, a receiver in its own
+   process) in four conditions, alternated over ``--repeats`` with medians compared:
+   ``no_bridge``; ``bridge_idle`` (the bridge on the bus, no client); ``reading`` (a Foxglove
+   client subscribed to both keys, reading everything); ``stalled`` (the same client stopped with
+   SIGSTOP after subscribing, so it reads nothing while the bridge forwards ~60 MB/s towards it).
+   Target: ``stalled`` within 10 % of ``bridge_idle`` (p50 and p99; the bridge's own CPU on
+   these 2 cores is ``bridge_idle`` against ``no_bridge``).
+2. ``demo``: the demo stack (``compose/demo.yaml`` with its ``foxglove`` service) running; a bus
+   probe (its own process) stamps when each joint state and camera frame reaches a plain bus
+   subscriber, a Foxglove WebSocket client (this process) when it reaches it; matched by key
+   and sim-time stamp: messages per second at each, and the latency the bridge adds.
+
+Clocks: ``time.monotonic_ns()`` is system-wide on Linux, so both processes read the same clock.
+
+  python benchmarks/foxglove_bridge.py [--count 600] [--repeats 3] [--demo-seconds 20] [--json PATH]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import re
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+import bus_latency
+from _bus_harness import (
+    REPO,
+    RESULTS,
+    child_env,
+    free_port,
+    percentiles_us,
+    router,
+    surrogate,
+    wait_for_port,
+    write_json,
+)
+
+KEYS = ("sim/joint_states", "sim/camera/rgb")
+STAMP = re.compile(rb'"header":\{"stamp_ns":(\d+)')
+TARGET_RATIO = 1.10
+
+
+def full_key(name: str) -> str:
+    from schemas.registry import topic
+
+    return topic(name).key("surrogate")
+
+
+# -- child roles -------------------------------------------------------------------------------
+def ws_client(port: int, ready: Path, reading: bool) -> None:
+    """Subscribe to both keys' channels, say so in ``ready``, then read everything (``reading``)
+    or nothing (the parent SIGSTOPs this process)."""
+    from foxglove_client import FoxgloveClient
+
+    async def session() -> None:
+        client = await FoxgloveClient.connect(f"ws://127.0.0.1:{port}")
+        deadline = time.monotonic() + 60
+        while not all(client.channel_by_topic(full_key(k)) for k in KEYS):
+            if time.monotonic() > deadline:
+                raise RuntimeError("the bridge did not advertise the benchmark keys")
+            await client.receive(0.5)
+        for k in KEYS:
+            channel = client.channel_by_topic(full_key(k))
+            assert channel is not None
+            await client.subscribe(channel["id"])
+        await client.receive(2.0)
+        ready.write_text("subscribed")
+        while reading:
+            await client.ws.recv()
+        await asyncio.sleep(3600)
+
+    asyncio.run(session())
+
+
+def bus_probe(out: Path) -> None:
+    """Arrival time at a plain bus subscriber of every sample of ``KEYS``, by (key, stamp)."""
+    from services.bus import open_bus
+    from services.config import bus_config_from_args
+
+    cfg = bus_config_from_args(argparse.Namespace(connect=None, listen=None, namespace=None, zenoh_config=None))
+    arrivals: list[tuple[str, int, int]] = []
+
+    def on_sample(key: str, payload: bytes) -> None:
+        now = time.monotonic_ns()
+        found = STAMP.search(payload, 0, 512)
+        if found:
+            arrivals.append((key, int(found.group(1)), now))
+
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    with open_bus(cfg) as bus:
+        for k in KEYS:
+            bus.subscribe_raw(k, on_sample)
+        bus.declare_alive("bench_foxglove_probe")
+        while not stop.wait(0.2):
+            pass
+        out.write_text(json.dumps(arrivals))
+    os._exit(0)
+
+
+# -- phase 1: a stalled client beside the bus latency benchmark --------------------------------
+def start_bridge(endpoint: str) -> tuple[subprocess.Popen[bytes], int]:
+    port = free_port()
+    proc = subprocess.Popen(
+        surrogate("foxglove", "--port", str(port), "--assets-port", "0"), cwd=REPO, env=child_env(endpoint)
+    )
+    wait_for_port(port, timeout_s=60)
+    return proc, port
+
+
+def advertise(endpoint: str, until: Path) -> None:
+    """Publish a sample on each key every 0.2 s until ``until`` exists (the bridge advertises a
+    key when it first carries a sample; the stalled client subscribes once it is advertised)."""
+    from services.bus import open_bus
+    from services.config import BusConfig
+
+    pixels = bus_latency.image_bytes()
+    with open_bus(BusConfig(connect=(endpoint,))) as bus:
+        small, large = bus.publisher("sim/joint_states"), bus.publisher("sim/camera/rgb")
+        deadline = time.monotonic() + 60
+        while not until.exists() and time.monotonic() < deadline:
+            small.publish(bus_latency.small_message(time.monotonic_ns(), 0))
+            large.publish(bus_latency.large_message(time.monotonic_ns(), 0, pixels))
+            time.sleep(0.2)
+
+
+def latency_run(count: int, condition: str, tmp: Path) -> dict[str, list[int]]:
+    with router() as endpoint:
+        bridge = client = None
+        try:
+            if condition != "no_bridge":
+                bridge, port = start_bridge(endpoint)
+            if condition in ("reading", "stalled"):
+                ready = tmp / "ready"
+                ready.unlink(missing_ok=True)
+                client = subprocess.Popen(
+                    [sys.executable, __file__, "--role", condition, "--port", str(port), "--out", str(ready)]
+                )
+                advertise(endpoint, ready)
+                if not ready.exists():
+                    raise RuntimeError(f"the {condition} Foxglove client never subscribed")
+                if condition == "stalled":
+                    client.send_signal(signal.SIGSTOP)
+            return bus_latency._run(count, endpoint, tmp, ping=False)
+        finally:
+            if client is not None:
+                client.send_signal(signal.SIGCONT)
+                client.kill()
+                client.wait()
+            if bridge is not None:
+                bridge.terminate()
+                bridge.wait(timeout=30)
+
+
+def stalled_phase(count: int, repeats: int) -> dict[str, object]:
+    conditions = ("no_bridge", "bridge_idle", "reading", "stalled")
+    figures: dict[str, dict[str, list[float]]] = {c: {} for c in conditions}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(repeats):
+            for condition in conditions if r % 2 == 0 else reversed(conditions):
+                latencies = latency_run(count, condition, Path(tmp))
+                for label in ("small", "large"):
+                    stats = percentiles_us(latencies[label][bus_latency.WARMUP :])
+                    for q in ("p50_us", "p99_us"):
+                        figures[condition].setdefault(f"{label}_{q}", []).append(stats[q])
+                    lost = count + bus_latency.WARMUP - len(latencies[label])
+                    figures[condition].setdefault(f"{label}_lost", []).append(lost)
+                print(
+                    f"  repeat {r + 1}/{repeats} {condition}: "
+                    + ", ".join(f"{k} {v[-1]:.0f}" for k, v in figures[condition].items())
+                )
+    medians = {c: {k: float(statistics.median(v)) for k, v in f.items()} for c, f in figures.items()}
+
+    def ratios(baseline: str) -> dict[str, float]:
+        return {
+            f"{label}_{q}": round(medians["stalled"][f"{label}_{q}"] / medians[baseline][f"{label}_{q}"], 3)
+            for label in ("small", "large")
+            for q in ("p50_us", "p99_us")
+        }
+
+    to_idle = ratios("bridge_idle")
+    return {
+        "medians": medians,
+        "ratio_stalled_to_bridge_idle": to_idle,
+        "ratio_stalled_to_reading": ratios("reading"),
+        "ratio_stalled_to_no_bridge": ratios("no_bridge"),
+        "target_ratio": TARGET_RATIO,
+        "within_target": all(v <= TARGET_RATIO for v in to_idle.values()),
+        "repeats": repeats,
+        "count": count,
+    }
+
+
+# -- phase 2: the demo stack -------------------------------------------------------------------
+def demo_phase(seconds: float) -> dict[str, object]:
+    from foxglove_client import FoxgloveClient
+
+    router_port, ws_port = free_port(), free_port()
+    endpoint = f"tcp/127.0.0.1:{router_port}"
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {
+            **child_env(endpoint),
+            "SURROGATE_ROUTER": endpoint,
+            "SURROGATE_FOXGLOVE_PORT": str(ws_port),
+            "SURROGATE_FOXGLOVE_ASSETS_PORT": str(free_port()),
+            "SURROGATE_RECORDINGS": tmp,
+        }
+        stack = subprocess.Popen(surrogate("up", "compose/demo.yaml", "--skip-missing"), cwd=REPO, env=env)
+        probe_out = Path(tmp) / "probe.json"
+        probe = None
+        try:
+            wait_for_port(ws_port, timeout_s=180)
+            probe = subprocess.Popen([sys.executable, __file__, "--role", "probe", "--out", str(probe_out)], env=env)
+            arrivals: list[tuple[str, int, int]] = []
+
+            async def session() -> None:
+                client = await FoxgloveClient.connect(f"ws://127.0.0.1:{ws_port}")
+                deadline = time.monotonic() + 180
+                while not all(client.channel_by_topic(full_key(k)) for k in KEYS):
+                    if time.monotonic() > deadline:
+                        raise RuntimeError("the demo stack's bridge never advertised joint states and camera frames")
+                    await client.receive(0.5)
+                topics = {}
+                for k in KEYS:
+                    channel = client.channel_by_topic(full_key(k))
+                    assert channel is not None
+                    topics[await client.subscribe(channel["id"])] = channel["topic"]
+                end = time.monotonic() + seconds
+                while time.monotonic() < end:
+                    frame = await asyncio.wait_for(client.ws.recv(), 10)
+                    now = time.monotonic_ns()
+                    if isinstance(frame, bytes) and frame[0] == 1:
+                        client.handle(frame)
+                        m = client.messages.pop()
+                        arrivals.append((topics[m.subscription_id], m.log_time_ns, now))
+                await client.ws.close()
+
+            time.sleep(3.0)  # the probe's subscription in place
+            started = time.monotonic()
+            asyncio.run(session())
+            window_s = time.monotonic() - started
+        finally:
+            if probe is not None:
+                probe.send_signal(signal.SIGTERM)
+                probe.wait(timeout=30)
+            stack.send_signal(signal.SIGINT)
+            try:
+                stack.wait(timeout=120)
+            except subprocess.TimeoutExpired:
+                stack.kill()
+                stack.wait()
+        bus_arrivals = {(k, s): t for k, s, t in json.loads(probe_out.read_text())}
+    figures: dict[str, object] = {"seconds": round(window_s, 1)}
+    for k in KEYS:
+        key = full_key(k)
+        ws = [(s, t) for topic, s, t in arrivals if topic == key]
+        matched = [t - bus_arrivals[(key, s)] for s, t in ws if (key, s) in bus_arrivals]
+        span = (ws[-1][1] - ws[0][1]) * 1e-9 if len(ws) > 1 else 0.0
+        on_bus = [t for (bk, _), t in bus_arrivals.items() if bk == key and ws and ws[0][1] <= t <= ws[-1][1]]
+        figures[k] = {
+            "ws_messages_per_s": round((len(ws) - 1) / span, 1) if span else 0.0,
+            "bus_messages_per_s": round((len(on_bus) - 1) / span, 1) if span else 0.0,
+            "added_latency": percentiles_us(matched) if matched else None,
+            "matched": len(matched),
+            "ws_messages": len(ws),
+        }
+    return figures
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--count", type=int, default=600, help="messages per key and run of the latency phase")
+    parser.add_argument("--repeats", type=int, default=3, help="runs of each latency condition (alternated)")
+    parser.add_argument("--demo-seconds", type=float, default=20.0, help="seconds the client watches the demo stack")
+    parser.add_argument("--skip-demo", action="store_true", help="only the stalled-client phase")
+    parser.add_argument("--json", type=Path, default=RESULTS / "foxglove_bridge.json")
+    parser.add_argument(
+        "--role", choices=["bench", "reading", "stalled", "probe"], default="bench", help=argparse.SUPPRESS
+    )
+    parser.add_argument("--port", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--out", type=Path, help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.role in ("reading", "stalled"):
+        ws_client(args.port, args.out, reading=args.role == "reading")
+        return 0
+    if args.role == "probe":
+        bus_probe(args.out)
+        return 0
+    print("phase 1: bus latency with a stalled Foxglove client")
+    figures: dict[str, object] = {"stalled_client": stalled_phase(args.count, args.repeats)}
+    print(json.dumps(figures["stalled_client"], indent=2))
+    if not args.skip_demo:
+        print("phase 2: the demo stack watched through the bridge")
+        figures["demo"] = demo_phase(args.demo_seconds)
+        print(json.dumps(figures["demo"], indent=2))
+    write_json(figures, args.json)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
