@@ -50,14 +50,14 @@ from _bus_harness import (
     write_json,
 )
 
-KEYS = ("sim/joint_states", "sim/camera/rgb")
+from schemas.registry import topic
+
+KEYS = (topic("sim/joint_states").name, topic("sim/camera/rgb").name)
 STAMP = re.compile(rb'"header":\{"stamp_ns":(\d+)')
 TARGET_RATIO = 1.10
 
 
 def full_key(name: str) -> str:
-    from schemas.registry import topic
-
     return topic(name).key("surrogate")
 
 

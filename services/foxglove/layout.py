@@ -33,10 +33,6 @@ PLOTTED_JOINTS = (
 STIMULI = 4
 
 
-def key(name: str, namespace: str, param: str | None = None) -> str:
-    return topic(name).key(namespace, param)
-
-
 def _image(title: str, image_topic: str, calibration_topic: str | None = None, depth: bool = False) -> fl.ImagePanel:
     mode = fl.ImageModeConfig(image_topic=image_topic, calibration_topic=calibration_topic)
     if depth:
@@ -48,14 +44,14 @@ def _image(title: str, image_topic: str, calibration_topic: str | None = None, d
 
 def _scene(namespace: str) -> fl.ThreeDeePanel:
     topics: dict[str, fl.BaseRendererTopicSettings] = {
-        key("vision/camera_pose", namespace): fl.BaseRendererPoseTopicSettings(
+        topic("vision/camera_pose").key(namespace): fl.BaseRendererPoseTopicSettings(
             visible=True, type="axis", axis_scale=0.3
         ),
-        key("vision/object_poses", namespace): fl.BaseRendererPosesTopicSettings(visible=True, type="axis"),
-        key("sim/camera/info", namespace): fl.BaseRendererCameraTopicSettings(visible=True, distance=0.5),
+        topic("vision/object_poses").key(namespace): fl.BaseRendererPosesTopicSettings(visible=True, type="axis"),
+        topic("sim/camera/info").key(namespace): fl.BaseRendererCameraTopicSettings(visible=True, distance=0.5),
     }
     for entity in TRUTH_ENTITIES:
-        topics[key("truth/{entity}", namespace, entity)] = fl.BaseRendererPoseTopicSettings(
+        topics[topic("truth/{entity}").key(namespace, entity)] = fl.BaseRendererPoseTopicSettings(
             visible=True, type="axis", axis_scale=0.15
         )
     robot = fl.BaseRendererUrdfLayerSettings(
@@ -85,7 +81,7 @@ def _scene(namespace: str) -> fl.ThreeDeePanel:
 
 
 def _base_path(namespace: str) -> fl.PlotPanel:
-    odom, truth = key("sim/odom", namespace), key("truth/{entity}", namespace, "base")
+    odom, truth = topic("sim/odom").key(namespace), topic("truth/{entity}").key(namespace, "base")
     return fl.PlotPanel(
         title="Base path (x → y) [m]",
         config=fl.PlotConfig(
@@ -103,7 +99,7 @@ def _base_path(namespace: str) -> fl.PlotPanel:
 
 
 def _scores(namespace: str) -> fl.PlotPanel:
-    scores = key("bci/scores", namespace)
+    scores = topic("bci/scores").key(namespace)
     return fl.PlotPanel(
         title="SSVEP scores (normalised) by stimulus",
         config=fl.PlotConfig(
@@ -115,7 +111,7 @@ def _scores(namespace: str) -> fl.PlotPanel:
 
 
 def _joints(namespace: str) -> fl.PlotPanel:
-    joints = key("sim/joint_states", namespace)
+    joints = topic("sim/joint_states").key(namespace)
     return fl.PlotPanel(
         title="Joint positions [rad]",
         config=fl.PlotConfig(
@@ -132,17 +128,19 @@ def build_layout(namespace: str = "surrogate") -> fl.Layout:
     views = fl.SplitContainer(
         direction="column",
         items=[
-            fl.SplitItem(content=_image("HMD view with stimuli", key("ui/view", namespace))),
+            fl.SplitItem(content=_image("HMD view with stimuli", topic("ui/view").key(namespace))),
             fl.SplitItem(
                 content=fl.SplitContainer(
                     direction="row",
                     items=[
                         fl.SplitItem(
                             content=_image(
-                                "Head camera", key("sim/camera/rgb", namespace), key("sim/camera/info", namespace)
+                                "Head camera",
+                                topic("sim/camera/rgb").key(namespace),
+                                topic("sim/camera/info").key(namespace),
                             )
                         ),
-                        fl.SplitItem(content=_image("Depth", key("sim/camera/depth", namespace), depth=True)),
+                        fl.SplitItem(content=_image("Depth", topic("sim/camera/depth").key(namespace), depth=True)),
                     ],
                 )
             ),
