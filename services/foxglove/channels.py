@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import logging
 import re
+import threading
 from dataclasses import dataclass
 
 import foxglove
@@ -84,11 +85,19 @@ class ChannelBook:
         self._context = context
         self._by_key: dict[str, KeyChannel] = {}
         self._by_id: dict[int, KeyChannel] = {}
+        self._lock = threading.Lock()
         self.unknown: dict[str, int] = {}
         """Keys outside the registry (not advertised) → samples seen."""
 
     def get(self, key: str) -> KeyChannel | None:
         """The key's channel, advertised now if the key is new; ``None`` for an unknown key."""
+        entry = self._by_key.get(key)
+        if entry is not None:
+            return entry
+        with self._lock:  # the transport may call from several threads: advertise a key once
+            return self._advertise(key)
+
+    def _advertise(self, key: str) -> KeyChannel | None:
         entry = self._by_key.get(key)
         if entry is not None or key in self.unknown:
             if entry is None:
