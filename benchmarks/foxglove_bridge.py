@@ -132,11 +132,13 @@ def advertise(endpoint: str, until: Path) -> None:
     pixels = bus_latency.image_bytes()
     with open_bus(BusConfig(connect=(endpoint,))) as bus:
         small, large = bus.publisher("sim/joint_states"), bus.publisher("sim/camera/rgb")
+        undeclare = bus.declare_alive(topic("sim/camera/rgb").publisher)  # image keys are advertised with it
         deadline = time.monotonic() + 60
         while not until.exists() and time.monotonic() < deadline:
             small.publish(bus_latency.small_message(time.monotonic_ns(), 0))
             large.publish(bus_latency.large_message(time.monotonic_ns(), 0, pixels))
             time.sleep(0.2)
+        undeclare()
 
 
 def latency_run(count: int, condition: str, tmp: Path) -> dict[str, list[int]]:
@@ -207,6 +209,22 @@ def stalled_phase(count: int, repeats: int) -> dict[str, object]:
 
 
 # -- phase 2: the demo stack -------------------------------------------------------------------
+DEMO_SERVICES = {"sim", "camera", "vision", "ui", "eeg", "ssvep", "user", "foxglove"}
+
+
+def wait_for_services(endpoint: str, names: set[str], timeout_s: float) -> None:
+    """Until every service of the stack has its liveliness token (the stack is fully up)."""
+    from services.bus import open_bus
+    from services.config import BusConfig
+
+    with open_bus(BusConfig(connect=(endpoint,))) as bus:
+        deadline = time.monotonic() + timeout_s
+        while not names <= (alive := bus.alive_services(timeout=1.0)):
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the demo stack did not come up: {sorted(names - alive)} missing")
+            time.sleep(1.0)
+
+
 def demo_phase(seconds: float) -> dict[str, object]:
     from foxglove_client import FoxgloveClient
 
@@ -225,6 +243,7 @@ def demo_phase(seconds: float) -> dict[str, object]:
         probe = None
         try:
             wait_for_port(ws_port, timeout_s=180)
+            wait_for_services(endpoint, DEMO_SERVICES, timeout_s=600)
             probe = subprocess.Popen([sys.executable, __file__, "--role", "probe", "--out", str(probe_out)], env=env)
             arrivals: list[tuple[str, int, int]] = []
 
@@ -240,7 +259,9 @@ def demo_phase(seconds: float) -> dict[str, object]:
                     channel = client.channel_by_topic(full_key(k))
                     assert channel is not None
                     topics[await client.subscribe(channel["id"])] = channel["topic"]
-                end = time.monotonic() + seconds
+                nonlocal window_s
+                started = time.monotonic()
+                end = started + seconds
                 while time.monotonic() < end:
                     frame = await asyncio.wait_for(client.ws.recv(), 10)
                     now = time.monotonic_ns()
@@ -248,12 +269,12 @@ def demo_phase(seconds: float) -> dict[str, object]:
                         client.handle(frame)
                         m = client.messages.pop()
                         arrivals.append((topics[m.subscription_id], m.log_time_ns, now))
+                window_s = time.monotonic() - started
                 await client.ws.close()
 
+            window_s = 0.0
             time.sleep(3.0)  # the probe's subscription in place
-            started = time.monotonic()
             asyncio.run(session())
-            window_s = time.monotonic() - started
         finally:
             if probe is not None:
                 probe.send_signal(signal.SIGTERM)

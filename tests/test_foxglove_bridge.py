@@ -40,10 +40,14 @@ KEYS = {
 
 def _publish_until(cfg: BusConfig, stop: threading.Event) -> None:
     """Joint states at ~100 Hz, the HMD view, transforms and a ground-truth pose at ~10 Hz, sim
-    time advancing 10 ms a sample; a bad payload and a key outside the registry now and then."""
+    time advancing 10 ms a sample; a bad payload and a key outside the registry (which the bridge
+    does not subscribe to) now and then."""
     jpeg = cv2.imencode(".jpg", np.full((48, 64, 3), 120, np.uint8))[1].tobytes()
     with open_bus(cfg) as bus:
         pubs = {name: bus.publisher(t, param) for name, (t, param) in KEYS.items()}
+        undeclare = bus.declare_alive(
+            topic("ui/view").publisher
+        )  # the bridge advertises image keys with their publisher
         i = 0
         while not stop.is_set():
             stamp = 1_000_000_000 + i * 10_000_000
@@ -68,6 +72,7 @@ def _publish_until(cfg: BusConfig, stop: threading.Event) -> None:
                 bus.put_raw(f"{bus.namespace}/not/in/the/registry", b"{}")
             i += 1
             time.sleep(0.01)
+        undeclare()
 
 
 @pytest.fixture(scope="module")
@@ -171,7 +176,6 @@ def test_a_foxglove_client_sees_typed_channels_and_valid_messages_on_sim_time(
 
     asyncio.run(session())
     log = log_path.read_text()
-    assert "not advertised (no registry type)" in log and "not/in/the/registry" in log
     assert "not forwarded (1 on this key): surrogate/sim/joint_states: invalid JointState" in log, (
         "bad joint state unreported"
     )

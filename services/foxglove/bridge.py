@@ -2,10 +2,12 @@
 
 Threads and what each may cost:
 
-- the bus's transport thread runs :meth:`Bridge.on_sample`: it advertises a new key (once) and,
+- the bus's transport thread runs :meth:`Bridge.on_sample` for every registry topic (one
+  subscription each; keys outside the registry are not seen): it advertises a new key (once) and,
   only if some client subscribed to that key, appends the raw bytes to the key's slot
   (:class:`services.foxglove.latest.LatestSlots`); nothing else, so the bridge never delays the
-  bus nor any other subscriber;
+  bus nor any other subscriber. Image keys (a payload bound above the default) are advertised
+  when their publisher's liveliness token appears and received only while a client watches them;
 - the forwarding thread (:meth:`Bridge.forward`) reads each sample's sim-time stamp (validating
   small messages), hands it to the SDK (``Channel.log``: a non-blocking copy into each
   subscribed client's queue) and broadcasts the sim time;
@@ -20,13 +22,15 @@ import logging
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable
 
 import foxglove
 from foxglove.websocket import Capability, ChannelView, Client, ServerListener
 
+from schemas.registry import TOPICS
 from services.bus_api import Bus
 from services.foxglove.assets import PackageFiles
-from services.foxglove.channels import VALIDATE_MAX_BYTES, ChannelBook, PayloadError, stamp_ns
+from services.foxglove.channels import DEFAULT_MAX_PAYLOAD, VALIDATE_MAX_BYTES, ChannelBook, PayloadError, stamp_ns
 from services.foxglove.config import FoxgloveConfig
 from services.foxglove.latest import LatestSlots
 
@@ -51,7 +55,14 @@ class Bridge(ServerListener):
         self.newest_stamp_ns = 0
         self.server = self._start(cfg.port)
         self.port = self.server.port
-        self._cancel = bus.subscribe_raw("**", self.on_sample)
+        ns = bus.namespace
+        on_demand = [t for t in TOPICS if t.max_payload_bytes > DEFAULT_MAX_PAYLOAD and not t.placeholder]
+        self._on_demand = {t.key(ns): t for t in on_demand}
+        """Image keys: advertised when their publisher's liveliness token appears, received from
+        the bus only while a client watches them (no copy of a camera frame for nobody)."""
+        self._demand_subs: dict[str, Callable[[], None]] = {}
+        self._cancels = [bus.subscribe_raw(t.name_glob, self.on_sample) for t in TOPICS if t not in on_demand]
+        self._cancels.append(bus.watch_liveliness(self._on_service))
 
     def _start(self, port: int) -> foxglove.WebSocketServer:
         """The server on ``port``; on a free one (said in the log) if that one is taken, so a
@@ -82,6 +93,25 @@ class Bridge(ServerListener):
         entry = self.book.known(key)
         return entry.depth if entry is not None else 1
 
+    def _on_service(self, service: str, alive: bool) -> None:
+        if alive:
+            for key, t in self._on_demand.items():
+                if t.publisher == service:
+                    self.book.get(key)
+
+    def _demand(self, key: str, wanted: bool) -> None:
+        """Receive an on-demand key from the bus while someone watches it."""
+        t = self._on_demand.get(key)
+        if t is None:
+            return
+        with self._lock:
+            cancel = self._demand_subs.pop(key, None)
+            if wanted:
+                self._demand_subs[key] = cancel or self.bus.subscribe_raw(t.name_glob, self.on_sample)
+                return
+        if cancel is not None:
+            cancel()
+
     # -- the SDK's listener callbacks ---------------------------------------------------------
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         entry = self.book.by_id(channel.id)
@@ -90,6 +120,7 @@ class Bridge(ServerListener):
         with self._lock:
             self._watchers[entry.key] += 1
             self._clients.setdefault(client.id, set()).add(entry.key)
+        self._demand(entry.key, wanted=True)
         log.info("client %d subscribed to %s", client.id, entry.key)
 
     def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
@@ -105,6 +136,7 @@ class Bridge(ServerListener):
                 self._clients.pop(client.id, None)
             nobody = self._watchers[entry.key] == 0
         if nobody:
+            self._demand(entry.key, wanted=False)
             self.slots.forget(entry.key)
         log.info(
             "client %d unsubscribed from %s (or left)%s",
@@ -158,6 +190,10 @@ class Bridge(ServerListener):
         )
 
     def close(self) -> None:
-        self._cancel()
+        with self._lock:
+            cancels = [*self._cancels, *self._demand_subs.values()]
+            self._demand_subs.clear()
+        for cancel in cancels:
+            cancel()
         self.server.stop()
         self.book.close()
