@@ -7,7 +7,8 @@ Threads and what each may cost:
   only if some client subscribed to that key, appends the raw bytes to the key's slot
   (:class:`services.foxglove.latest.LatestSlots`); nothing else, so the bridge never delays the
   bus nor any other subscriber. Image keys (a payload bound above the default) are advertised
-  when their publisher's liveliness token appears and received only while a client watches them;
+  when their publisher's liveliness token appears, received only while a client watches them,
+  and forwarded at most ``max_image_rate_hz`` per key (a faster image is dropped here, counted);
 - the forwarding thread (:meth:`Bridge.forward`) reads each sample's sim-time stamp (validating
   small messages), hands it to the SDK (``Channel.log``: a non-blocking copy into each
   subscribed client's queue) and broadcasts the sim time;
@@ -53,6 +54,7 @@ class Bridge(ServerListener):
         self._lock = threading.Lock()
         self.invalid_logged: Counter[str] = Counter()
         self.newest_stamp_ns = 0
+        self._image_period_s = 1.0 / cfg.max_image_rate_hz if cfg.max_image_rate_hz > 0 else 0.0
         self.server = self._start(cfg.port)
         self.port = self.server.port
         ns = bus.namespace
@@ -86,8 +88,15 @@ class Bridge(ServerListener):
     # -- the bus's thread --------------------------------------------------------------------
     def on_sample(self, key: str, payload: bytes) -> None:
         entry = self.book.get(key)
-        if entry is not None and self._watchers[key] > 0:
-            self.slots.put(key, payload)
+        if entry is None or self._watchers[key] == 0:
+            return
+        if entry.depth == 1 and self._image_period_s:  # an image: at most max_image_rate_hz per key
+            now = time.monotonic()
+            if now < entry.next_due_s:
+                entry.rate_dropped += 1
+                return
+            entry.next_due_s = now + self._image_period_s
+        self.slots.put(key, payload)
 
     def _depth_of(self, key: str) -> int:
         entry = self.book.known(key)
@@ -184,9 +193,10 @@ class Bridge(ServerListener):
         forwarded = sum(e.forwarded for e in entries)
         invalid = sum(e.invalid for e in entries)
         dropped = sum(self.slots.dropped.values())
+        capped = sum(e.rate_dropped for e in entries)
         return (
             f"{len(entries)} channels advertised, {forwarded} messages forwarded, {invalid} invalid, "
-            f"{dropped} replaced by newer ones before forwarding, {len(self.book.unknown)} unknown keys"
+            f"{dropped} replaced by newer ones before forwarding, {capped} images above the rate cap"
         )
 
     def close(self) -> None:

@@ -74,6 +74,10 @@ class KeyChannel:
     """Samples the key keeps between bus and server (1 for images: the newest frame)."""
     forwarded: int = 0
     invalid: int = 0
+    rate_dropped: int = 0
+    """Images dropped because they came sooner than the image rate cap allows."""
+    next_due_s: float = 0.0
+    """Monotonic time [s] from which the next image of this key is taken."""
 
 
 class ChannelBook:

@@ -25,5 +25,8 @@ class FoxgloveConfig(BaseModel):
         ge=8,
         description="messages queued per client; a client that stops reading loses its oldest beyond this",
     )
+    max_image_rate_hz: float = Field(
+        default=30.0, ge=0, description="images forwarded per key and second at most (0: every one)"
+    )
     depth: int = Field(default=64, ge=1, description="samples per key kept between bus and server (images keep 1)")
     robot: str = Field(default=DEFAULT_ROBOT, description="icub-models robot whose URDF is served")
