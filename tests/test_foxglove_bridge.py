@@ -23,7 +23,7 @@ from foxglove_client import FoxgloveClient
 
 from schemas.base import Pose
 from schemas.foxglove import CompressedImage, FrameTransform, FrameTransforms, PoseInFrame, Time
-from schemas.registry import topic
+from schemas.registry import topic, topic_for_key
 from schemas.robot import JointState
 from services.bus import open_bus
 from services.config import BusConfig
@@ -145,6 +145,10 @@ def test_a_foxglove_client_sees_typed_channels_and_valid_messages_on_sim_time(
             assert channel["schemaEncoding"] == "jsonschema" and channel["encoding"] == "json"
             assert json.loads(channel["schema"]) == json.loads(json_schema_bytes(model))
         assert client.channel_by_topic("surrogate/not/in/the/registry") is None
+        for channel in client.channels.values():  # every live key, the bridge's own heartbeat too
+            model = topic_for_key(channel["topic"]).model
+            assert channel["schemaName"] == model.schema_name, channel["topic"]
+            assert json.loads(channel["schema"]) == json.loads(json_schema_bytes(model)), channel["topic"]
 
         subs = {}
         for name in ("sim/joint_states", "ui/view"):
