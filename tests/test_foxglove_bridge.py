@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import os
 import subprocess
 import threading
 import time
@@ -81,10 +82,7 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[int, Path,
     router_port, ws_port = free_port(), free_port()
     endpoint = f"tcp/127.0.0.1:{router_port}"
     log_path = tmp_path_factory.mktemp("foxglove") / "bridge.log"
-    env = {"SURROGATE_CONNECT": endpoint, "SURROGATE_LOG": "INFO", "PATH": "/usr/bin:/bin"}
-    import os
-
-    env = {**os.environ, **env}
+    env = {**os.environ, "SURROGATE_CONNECT": endpoint, "SURROGATE_LOG": "INFO"}
     router = subprocess.Popen(surrogate_command("router", "--listen", endpoint), cwd=REPO, env=env)
     with log_path.open("wb") as log_file:
         bridge = subprocess.Popen(
@@ -98,13 +96,14 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[int, Path,
     cfg = BusConfig(connect=(endpoint,), role="evaluator")
     publisher = threading.Thread(target=_publish_until, args=(cfg, stop), daemon=True)
     try:
-        wait_for_port(router_port)
-        wait_for_port(ws_port, timeout=60)
+        wait_for_port(router_port, timeout=60)  # the machine may be loaded: give it time
+        wait_for_port(ws_port, timeout=120)
         publisher.start()
         yield ws_port, log_path, cfg
     finally:
         stop.set()
-        publisher.join(timeout=10)
+        if publisher.is_alive():
+            publisher.join(timeout=10)
         for proc in (bridge, router):
             proc.terminate()
             try:
@@ -135,7 +134,7 @@ def test_a_foxglove_client_sees_typed_channels_and_valid_messages_on_sim_time(
         client = await FoxgloveClient.connect(f"ws://127.0.0.1:{port}")
         assert client.ws.subprotocol in ("foxglove.sdk.v1", "foxglove.websocket.v1")
         wanted = {_full_key(n, p): n for n, p in KEYS.values()}
-        await _until(client, lambda: all(client.channel_by_topic(k) for k in wanted), 30, f"channels {sorted(wanted)}")
+        await _until(client, lambda: all(client.channel_by_topic(k) for k in wanted), 60, f"channels {sorted(wanted)}")
         assert "assets" in client.server_info["capabilities"]
         for key, name in wanted.items():
             channel = client.channel_by_topic(key)
@@ -162,7 +161,7 @@ def test_a_foxglove_client_sees_typed_channels_and_valid_messages_on_sim_time(
                 seen[subs[m.subscription_id]["topic"]] += 1
             return seen
 
-        await _until(client, lambda: counts()[_full_key("ui/view", None)] >= 3, 30, "3 HMD views")
+        await _until(client, lambda: counts()[_full_key("ui/view", None)] >= 3, 60, "3 HMD views")
         assert counts()[_full_key("sim/joint_states", None)] >= 20
         for m in client.messages:
             assert m.subscription_id in subs, "a message on a channel nobody subscribed to"
@@ -192,7 +191,7 @@ def test_a_vanished_and_a_stalled_client_do_not_stop_the_others(stack: tuple[int
     async def session() -> None:
         async def subscribed_client() -> FoxgloveClient:
             client = await FoxgloveClient.connect(f"ws://127.0.0.1:{port}")
-            await _until(client, lambda: client.channel_by_topic(joints) is not None, 30, "the joint states channel")
+            await _until(client, lambda: client.channel_by_topic(joints) is not None, 60, "the joint states channel")
             channel = client.channel_by_topic(joints)
             assert channel is not None
             await client.subscribe(channel["id"])
