@@ -95,6 +95,13 @@ def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return _quat_mul(_quat_mul(q, qv), _conj(q))[:, 1:]
 
 
+def _matrix(q_wxyz: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation of one wxyz quaternion."""
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, np.ascontiguousarray(q_wxyz, dtype=float))
+    return mat.reshape(3, 3)
+
+
 def _xyzw(q_wxyz: np.ndarray) -> np.ndarray:
     q = q_wxyz[:, [1, 2, 3, 0]]
     return q * np.where(q[:, 3:4] < 0, -1.0, 1.0)  # one hemisphere: w >= 0
@@ -142,6 +149,9 @@ class LinkTree:
         self._offset_p = np.array([m[3] for m in moving]).reshape(-1, 3)
         self._offset_q = np.array([m[4] for m in moving]).reshape(-1, 4)
         self._child_body = np.array([m[5] for m in moving], dtype=int)
+        self._offset_rot = np.array([_matrix(q) for q in self._offset_q]).reshape(-1, 3, 3)
+        self._moving_parents = [p for p, _ in self._moving_names]
+        self._moving_children = [c for _, c in self._moving_names]
         self._fixed = LinkPoses(
             [f[0] for f in fixed],
             [f[1] for f in fixed],
@@ -163,12 +173,10 @@ class LinkTree:
 
     def moving_poses(self, data: mujoco.MjData) -> LinkPoses:
         """Each moving link in its parent link, from the current body poses."""
-        q_anchor = data.xquat[self._anchor_body]
-        q_parent = _quat_mul(q_anchor, self._offset_q)
+        rot_anchor = data.xmat[self._anchor_body].reshape(-1, 3, 3)
         offset = data.xpos[self._child_body] - data.xpos[self._anchor_body]
-        in_anchor = _rotate(_conj(q_anchor), offset) - self._offset_p
-        position = _rotate(_conj(self._offset_q), in_anchor)
+        in_anchor = np.einsum("nji,nj->ni", rot_anchor, offset) - self._offset_p  # R_aᵀ (p_c − p_a) − p_off
+        position = np.einsum("nji,nj->ni", self._offset_rot, in_anchor)  # R_offᵀ (...)
+        q_parent = _quat_mul(data.xquat[self._anchor_body], self._offset_q)
         quaternion = _quat_mul(_conj(q_parent), data.xquat[self._child_body])
-        parents = [p for p, _ in self._moving_names]
-        children = [c for _, c in self._moving_names]
-        return LinkPoses(parents, children, position, _xyzw(quaternion))
+        return LinkPoses(self._moving_parents, self._moving_children, position, _xyzw(quaternion))
