@@ -22,6 +22,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "export": ("services.export.main", "write a recording's data in another format (`export eeg` -> EDF+)"),
     "demo": ("services.demo", "the README's main job"),
     "acl": ("services.acl.main", "generate router access control, credentials and TLS certificates"),
+    "foxglove": ("services.foxglove.main", "watch the live bus in Foxglove (WebSocket bridge, URDF, layout)"),
     # simulation
     "sim": ("services.sim.main", "the MuJoCo simulator service (and `sim snapshot`)"),
     "camera": ("services.camera.main", "render the RGB-D head camera from the sim's state"),
