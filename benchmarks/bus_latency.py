@@ -13,7 +13,10 @@ and raw), the condition of the ~90 µs reference in ``FACTS.md``: at 200 Hz the 
 between messages and every message pays the wake-up. Then everything again with one more
 subscriber to the large key that is stopped (SIGSTOP) for the whole run: ``stalled_subscriber``
 gives its figures and their ratio to the runs without (alternated, medians over ``--stall-repeats``;
-target: within 10 %).
+target: within 10 %). ``ratio_to_raw_p50`` / ``ratio_to_raw_p99`` compare typed with raw in the
+first run; ``send_side`` says how long each sender took from its stamp to the put's return (for
+the typed path: building and validating the message, serialising it), the share of the latency
+spent before the message leaves.
 
   python benchmarks/bus_latency.py [--count 1000] [--json PATH]
 """
@@ -42,6 +45,7 @@ WARMUP = 50
 TARGET_SMALL_P50_US = 120.0
 TARGET_SMALL_P99_US = 1000.0
 IMAGE_W, IMAGE_H = 320, 240
+RECEIVED = ("small", "large", "raw_small", "raw_large")
 RAW_KEYS = {"small": "bench/raw/small", "large": "bench/raw/large"}
 RAW_PING, RAW_PONG = "bench/raw/ping", "bench/raw/pong"
 PING_GROUP, PONG_GROUP = "head", "torso"  # JointCommand on cmd/joints/head out, cmd/joints/torso back
@@ -250,15 +254,27 @@ def _run(count: int, endpoint: str, tmp: Path, ping: bool = True) -> dict[str, l
         large_size = len(large_message(time.monotonic_ns(), count, pixels).model_dump_json())
         filler_small, filler_large = b"x" * (small_size - 8), b"x" * (large_size - 8)
 
+        send_ns: dict[str, list[int]] = {label: [] for label in RECEIVED}
+
+        def timed(label: str, send: Callable[[int, int], None]) -> Callable[[int], None]:
+            """``send(stamp_ns, i)``, noting how long the sender took from its stamp to the put's return."""
+
+            def go(i: int) -> None:
+                stamp = time.monotonic_ns()
+                send(stamp, i)
+                send_ns[label].append(time.monotonic_ns() - stamp)
+
+            return go
+
         paced(
             count,
-            lambda i: small.publish(small_message(time.monotonic_ns(), i)),
-            lambda i: raw_small(struct.pack("<q", time.monotonic_ns()) + filler_small),
+            timed("small", lambda stamp, i: small.publish(small_message(stamp, i))),
+            timed("raw_small", lambda stamp, i: raw_small(struct.pack("<q", stamp) + filler_small)),
         )
         paced(
             count,
-            lambda i: large.publish(large_message(time.monotonic_ns(), i, pixels)),
-            lambda i: raw_large(struct.pack("<q", time.monotonic_ns()) + filler_large),
+            timed("large", lambda stamp, i: large.publish(large_message(stamp, i, pixels))),
+            timed("raw_large", lambda stamp, i: raw_large(struct.pack("<q", stamp) + filler_large)),
         )
 
         replied = threading.Event()
@@ -299,6 +315,7 @@ def _run(count: int, endpoint: str, tmp: Path, ping: bool = True) -> dict[str, l
     latencies["_sizes"] = [small_size, large_size, ping_size]
     latencies["rtt_typed"] = round_trips["typed"]
     latencies["rtt_raw"] = round_trips["raw"]
+    latencies.update({f"send_{label}": values for label, values in send_ns.items()})
     return latencies
 
 
@@ -343,6 +360,7 @@ def main(argv: list[str] | None = None) -> int:
     stall_lost = {label: max(args.count + WARMUP - len(r[label]) for r in stalled_runs) for label in ("small", "large")}
     small_size, large_size, ping_size = latencies.pop("_sizes")
     rtt = {label: latencies.pop(f"rtt_{label}") for label in ("typed", "raw")}
+    send = {label: percentiles_us(latencies.pop(f"send_{label}")[WARMUP:]) for label in RECEIVED}
     stats = {label: percentiles_us(values[WARMUP:]) for label, values in latencies.items()}
     lost = {label: args.count + WARMUP - len(values) for label, values in latencies.items()}
     hot = {label: percentiles_us([v // 2 for v in values[WARMUP:]]) for label, values in rtt.items()}
@@ -354,6 +372,11 @@ def main(argv: list[str] | None = None) -> int:
             "small": round(stats["small"]["p50_us"] / stats["raw_small"]["p50_us"], 2),
             "large": round(stats["large"]["p50_us"] / stats["raw_large"]["p50_us"], 2),
         },
+        "ratio_to_raw_p99": {
+            "small": round(stats["small"]["p99_us"] / stats["raw_small"]["p99_us"], 2),
+            "large": round(stats["large"]["p99_us"] / stats["raw_large"]["p99_us"], 2),
+        },
+        "send_side": send,
         "hot_round_trip_half": {"typed": hot["typed"], "raw": hot["raw"], "bytes": ping_size},
         "stalled_subscriber": {
             label: stall_stats[label]
@@ -391,6 +414,10 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"\nback to back (ping-pong, round trip / 2, {ping_size} B): typed p50 {hot['typed']['p50_us']:.0f} µs, "
         f"p99 {hot['typed']['p99_us']:.0f} µs; raw p50 {hot['raw']['p50_us']:.0f} µs, p99 {hot['raw']['p99_us']:.0f} µs"
+    )
+    print(
+        "sender, stamp to put returned (typed: building, validating, serialising) p50: "
+        + ", ".join(f"{label} {send[label]['p50_us']:.0f} µs" for label in RECEIVED)
     )
     for label in ("small", "large"):
         st = figures["stalled_subscriber"][label]  # type: ignore[index]

@@ -88,6 +88,9 @@ class ZenohBus(Bus):
     def __init__(self, cfg: BusConfig) -> None:
         super().__init__(cfg.namespace, cfg.role)
         self.cfg = cfg
+        # in lockstep every publish blocks: a callback that publishes must not do so on the receive
+        # thread, which would then stop reading what the router sends (services/delivery.py)
+        self._delivery.inline_callbacks = not cfg.lockstep
         conf = _client_config(cfg)
         try:
             self.session = zenoh.open(conf)

@@ -35,6 +35,7 @@ class SimClock:
         """``time.monotonic()`` of the newest clock message."""
         self._listeners: list[TickListener] = []
         self._sub = bus.subscribe("sim/clock", callback=self._on_clock)
+        self._sub.callback_may_block = True  # listeners hold the lockstep barrier: never on the receive thread
 
     def _on_clock(self, item: Received[Message]) -> None:
         msg = item.message

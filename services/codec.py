@@ -41,7 +41,7 @@ def encode(topic: Topic, key: str, message: Message) -> bytes:
     """Serialise ``message`` for ``key`` after checking it is the topic's type and fits."""
     if type(message) is not topic.model:
         raise EncodeError(f"{key}: expected {topic.model.__name__}, got {type(message).__name__}")
-    payload = message.model_dump_json().encode()
+    payload = topic.model.__pydantic_serializer__.to_json(message)  # model_dump_json's bytes, without a str between
     if len(payload) > topic.max_payload_bytes:
         raise EncodeError(f"{key}: payload of {len(payload)} bytes exceeds the limit of {topic.max_payload_bytes}")
     return payload
@@ -78,7 +78,7 @@ def decode(key: str, payload: bytes, namespace: str) -> Decoded:
         reason = f"payload of {len(payload)} bytes exceeds the limit of {topic.max_payload_bytes}"
         raise DecodeError(key, reason, "too_large")
     try:
-        message = topic.model.model_validate_json(payload)
+        message = topic.model.__pydantic_validator__.validate_json(payload)  # model_validate_json minus its wrapper
     except ValidationError as exc:
         kind = str(exc.errors(include_url=False)[0]["type"]) if exc.error_count() else "invalid"
         raise DecodeError(key, f"invalid {topic.model.__name__}: {_summarise(exc)}", kind) from None

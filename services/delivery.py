@@ -1,15 +1,31 @@
-"""Delivery of received samples to subscriptions, off Zenoh's receive thread, in arrival order.
+"""Delivery of received samples to subscriptions, in arrival order, on the receive thread when
+that is safe and cheap, else on one delivery thread per session.
 
 Zenoh calls a subscriber's handler on its receive thread; if that handler decodes a 1.6 MB camera
-frame, or waits for the GIL behind a busy consumer, every other subscription of the session waits
-too, and the router's queue towards the session fills. So the receive thread does only this:
-append ``(subscription, key, bytes, receive time)`` to one inbox and return. One delivery thread
-per session takes the inbox in arrival order and hands each sample to its subscription
+frame, waits for the GIL behind a busy consumer, or blocks (the lockstep barrier), every other
+subscription of the session waits too, and the router's queue towards the session fills. So a
+sample is handed (``(subscription, key, bytes, receive time)``) to an inbox that one delivery
+thread empties in arrival order, feeding each subscription
 (:meth:`services.subscription.Subscription.feed`: a queue append, or decoding and a callback).
+
+That hop costs a thread wake-up per sample (tens of µs on a loaded machine, a sixth of a small
+message's latency), so when nothing is waiting to be delivered the receive thread feeds the
+subscription itself (**inline**), if the feed is known to be short:
+
+- a queue subscription (no callback): always; ``feed`` only appends the bytes (decoding happens on
+  the consumer's thread);
+- a callback: if its payload is at most :data:`INLINE_CALLBACK_MAX_BYTES`, the delivery allows
+  inline callbacks (not in lockstep), its owner did not mark it ``callback_may_block`` (the clock's,
+  whose listeners hold the lockstep barrier), and it has proven short: it runs on the delivery
+  thread for its first :data:`PROBATION_SAMPLES` samples, and goes back there for a longer
+  probation each time one run takes longer than :data:`INLINE_BUDGET_NS`, inline or not. So a slow
+  callback holds the receive thread at most once per probation, never as a habit.
 
 Arrival order across keys is what makes lockstep deterministic (``docs/architecture.md``): a
 clock tick is delivered only after every sample that arrived before it, and a callback that
-blocks (the barrier of :mod:`services.ticks`) holds back only what arrived after it.
+blocks (the barrier of :mod:`services.ticks`) holds back only what arrived after it. Inline
+feeding keeps it: it happens only when no earlier sample is undelivered, and every feed, inline
+or threaded, runs under one lock, one at a time.
 
 Bounds: a ``latest`` subscription keeps at most ``depth`` samples waiting in the inbox, or
 :data:`CALLBACK_BACKLOG` for a callback (an older one is superseded, counted as dropped, never
@@ -33,6 +49,16 @@ log = logging.getLogger("surrogate.bus")
 CALLBACK_BACKLOG = 8
 """Samples of one ``latest`` key a callback may have waiting before the oldest are skipped: enough
 for a consumer descheduled for a few periods on a loaded machine, little for a sustained overload."""
+INLINE_CALLBACK_MAX_BYTES = 16 * 1024
+"""Largest payload whose callback may run on the receive thread: decoding a camera frame there
+(~200 µs for 300 KB of base64) would delay every small message behind it."""
+INLINE_BUDGET_NS = 1_000_000
+"""A callback run longer than this (wall time, decoding included) sends its subscription back to
+the delivery thread for a probation."""
+PROBATION_SAMPLES = 16
+"""Samples a callback runs on the delivery thread before it may run inline; each overrun doubles it
+(up to :data:`MAX_PROBATION_SAMPLES`)."""
+MAX_PROBATION_SAMPLES = 65_536
 
 
 class _Entry:
@@ -46,46 +72,128 @@ class _Entry:
         self.superseded = False
 
 
+class _Probation:
+    """How many more samples a callback subscription runs on the delivery thread."""
+
+    __slots__ = ("left", "length")
+
+    def __init__(self) -> None:
+        self.length = PROBATION_SAMPLES
+        self.left = PROBATION_SAMPLES
+
+
 class Delivery:
     """The inbox and the thread that empties it (``threaded=False``: deliver in the caller's thread,
-    as the in-memory bus does for unit tests). The inbox is a C ``SimpleQueue``: the receive
-    thread's put and the delivery thread's wake-up are as cheap as Python allows."""
+    as the in-memory bus does for unit tests). ``inline=False`` never feeds on the receive thread;
+    ``inline_callbacks=False`` feeds only queue subscriptions there. The inbox is a C
+    ``SimpleQueue``: the receive thread's put and the delivery thread's wake-up are as cheap as
+    Python allows."""
 
-    def __init__(self, name: str = "delivery", threaded: bool = True) -> None:
+    def __init__(
+        self, name: str = "delivery", threaded: bool = True, inline: bool = True, inline_callbacks: bool = True
+    ) -> None:
         self.threaded = threaded
+        self.inline = inline
+        self.inline_callbacks = inline_callbacks
         self._lock = threading.Lock()
+        self._feed_lock = threading.Lock()
+        """Held around every feed: one at a time, in the order the samples were admitted."""
         self._inbox: queue.SimpleQueue[_Entry | None] = queue.SimpleQueue()
         self._pending: dict[int, deque[_Entry]] = {}
+        self._probation: dict[int, _Probation] = {}
+        self._undelivered = 0
+        """Samples admitted (queued or being fed inline) and not yet fed or superseded."""
         self._closed = False
         self.delivered = 0
+        self.delivered_inline = 0
         self._thread: threading.Thread | None = None
         if threaded:
             self._thread = threading.Thread(target=self._run, name=name, daemon=True)
             self._thread.start()
 
     def put(self, sub: Subscription, key: str, payload: bytes) -> None:  # type: ignore[type-arg]
-        """Called on the transport's receive thread: never decodes, never blocks for long."""
+        """Called on the transport's receive thread: never decodes a large payload, never waits
+        for a callback that has not proven short."""
         receive_ns = time.time_ns()
         if not self.threaded:
             sub.feed(key, payload, receive_ns)
             return
-        entry = _Entry(sub, key, payload, receive_ns)
         with self._lock:
             if self._closed:
                 return
-            pending = self._pending.setdefault(id(sub), deque())
-            latest = sub.policy is QueuePolicy.LATEST
-            bound = max(sub.depth, CALLBACK_BACKLOG) if latest and sub.callback is not None else sub.depth
-            if len(pending) >= bound:
-                if latest:
-                    oldest = pending.popleft()
-                    oldest.superseded = True
-                    sub.count_dropped(oldest.key)
-                else:
-                    sub.count_dropped(key)
+            if self._undelivered == 0 and self._may_feed_inline(sub, payload):
+                self._undelivered = 1
+                entry = None
+            else:
+                entry = self._admit(sub, key, payload, receive_ns)
+                if entry is None:
                     return
-            pending.append(entry)
-        self._inbox.put(entry)
+        if entry is None:
+            self._feed(sub, key, payload, receive_ns, inline=True)
+        else:
+            self._inbox.put(entry)
+
+    def _may_feed_inline(self, sub: Subscription, payload: bytes) -> bool:  # type: ignore[type-arg]
+        if not self.inline:
+            return False
+        if sub.callback is None:
+            return True
+        if not self.inline_callbacks or sub.callback_may_block or len(payload) > INLINE_CALLBACK_MAX_BYTES:
+            return False
+        probation = self._probation.get(id(sub))
+        return probation is not None and probation.left == 0
+
+    def _admit(self, sub: Subscription, key: str, payload: bytes, receive_ns: int) -> _Entry | None:  # type: ignore[type-arg]
+        """Queue a sample for the delivery thread (under ``_lock``); ``None`` if it was dropped."""
+        pending = self._pending.setdefault(id(sub), deque())
+        latest = sub.policy is QueuePolicy.LATEST
+        bound = max(sub.depth, CALLBACK_BACKLOG) if latest and sub.callback is not None else sub.depth
+        if len(pending) >= bound:
+            if latest:
+                oldest = pending.popleft()
+                oldest.superseded = True
+                sub.count_dropped(oldest.key)
+            else:
+                sub.count_dropped(key)
+                return None
+        entry = _Entry(sub, key, payload, receive_ns)
+        pending.append(entry)
+        self._undelivered += 1
+        return entry
+
+    def _feed(self, sub: Subscription, key: str, payload: bytes, receive_ns: int, inline: bool) -> None:  # type: ignore[type-arg]
+        with self._feed_lock:
+            start = time.perf_counter_ns()
+            try:
+                sub.feed(key, payload, receive_ns)
+            except Exception:  # feed never raises; a bug here must not end delivery
+                log.exception("delivering a sample of %s failed", key)
+            took_ns = time.perf_counter_ns() - start
+        with self._lock:
+            self._undelivered -= 1
+            self.delivered += 1
+            if inline:
+                self.delivered_inline += 1
+            if sub.callback is not None:
+                self._judge(sub, took_ns, inline)
+
+    def _judge(self, sub: Subscription, took_ns: int, inline: bool) -> None:  # type: ignore[type-arg]
+        """Update a callback's probation after one run of ``took_ns`` (under ``_lock``)."""
+        probation = self._probation.get(id(sub))
+        if probation is None:
+            probation = self._probation[id(sub)] = _Probation()
+        if took_ns > INLINE_BUDGET_NS:
+            if inline or probation.left == 0:
+                probation.length = min(2 * probation.length, MAX_PROBATION_SAMPLES)
+                log.debug(
+                    "callback of %s took %.1f ms: on the delivery thread for %d samples",
+                    sub.key_expr,
+                    took_ns / 1e6,
+                    probation.length,
+                )
+            probation.left = probation.length
+        elif probation.left > 0:
+            probation.left -= 1
 
     def _run(self) -> None:
         while True:
@@ -94,24 +202,28 @@ class Delivery:
                 return
             with self._lock:
                 if entry.superseded:
+                    self._undelivered -= 1
                     continue
                 pending = self._pending.get(id(entry.sub))
                 if pending:
                     pending.popleft()
-            try:
-                entry.sub.feed(entry.key, entry.payload, entry.receive_ns)
-            except Exception:  # feed never raises; a bug here must not end delivery
-                log.exception("delivering a sample of %s failed", entry.key)
-            self.delivered += 1
+            self._feed(entry.sub, entry.key, entry.payload, entry.receive_ns, inline=False)
 
     def forget(self, sub: Subscription) -> None:  # type: ignore[type-arg]
         """Drop what waits for a closed subscription."""
         with self._lock:
             for entry in self._pending.pop(id(sub), ()):
                 entry.superseded = True
+            self._probation.pop(id(sub), None)
 
     def backlog(self) -> int:
         return self._inbox.qsize()
+
+    @property
+    def undelivered(self) -> int:
+        """Samples accepted and not yet fed (0: the next one may be fed inline)."""
+        with self._lock:
+            return self._undelivered
 
     def close(self, timeout_s: float = 2.0) -> None:
         """Deliver what is queued (up to ``timeout_s``), then stop the thread."""

@@ -7,8 +7,8 @@ The queue policy comes from the registry (:class:`schemas.registry.QueuePolicy`)
 - ``lossless``: a FIFO of ``depth`` samples (default 10,000); if it overflows the newest sample is
   dropped, counted and logged as an error (a consumer that slow is a bug to fix, not to hide).
 
-Samples arrive as bytes (:meth:`Subscription.feed`, called in arrival order by the bus's delivery,
-never on Zenoh's receive thread) and are decoded only when consumed: by :meth:`recv`,
+Samples arrive as bytes (:meth:`Subscription.feed`, called in arrival order by the bus's delivery:
+on Zenoh's receive thread only when that is short, see :mod:`services.delivery`) and are decoded only when consumed: by :meth:`recv`,
 :meth:`drain` and :meth:`latest` on the consumer's thread, or just before a callback runs. A
 ``latest`` sample that is replaced unread is never decoded, so a 1.6 MB camera frame nobody looks
 at costs nothing but its copy. Samples that fail validation are counted per key and logged with
@@ -90,6 +90,10 @@ class Subscription(Generic[M]):
         self.policy = policy
         self.depth = depth or DEFAULT_DEPTH[policy]
         self.callback = callback
+        self.callback_may_block = False
+        """Set by an owner whose callback may wait (the clock's, whose listeners hold the lockstep
+        barrier): it then always runs on the delivery thread, never on Zenoh's receive thread
+        (:mod:`services.delivery`)."""
         self._queue: deque[RawSample] = deque(maxlen=self.depth if policy is QueuePolicy.LATEST else None)
         self._cond = threading.Condition()
         self._last: RawSample | None = None

@@ -27,7 +27,7 @@ def base(i: int) -> bytes:
 
 
 def test_callbacks_of_different_keys_run_in_arrival_order_on_one_thread() -> None:
-    delivery = Delivery()
+    delivery = Delivery(inline=False)  # the thread alone; tests/test_delivery_inline.py mixes both
     order: list[tuple[str, int]] = []
     threads: set[str] = set()
 
