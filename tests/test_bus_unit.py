@@ -9,6 +9,7 @@ import threading
 import pytest
 
 from schemas.base import Header, Message
+from schemas.foxglove import RawImage
 from schemas.registry import QueuePolicy, key_for, topic
 from schemas.robot import BaseVelocity, Clock, JointCommand, JointState
 from services.codec import DecodeError, EncodeError, decode, encode
@@ -65,6 +66,30 @@ def test_encode_checks_type_and_size_and_decode_round_trips() -> None:
         NS,
     )
     assert decoded.param == "head" and decoded.topic.name == "cmd/joints/{group}"
+
+
+def test_encode_writes_what_model_dump_json_writes_and_decode_still_runs_the_models_checks() -> None:
+    """The codec calls pydantic's serializer and validator directly (no wrapper, no str between):
+    the same bytes as ``model_dump_json``, and every check of the model, its own validators too."""
+    image_key = key_for("sim/camera/rgb")
+    image = RawImage(
+        **RawImage.stamp_fields(Header(stamp_ns=3, frame_id="camera_optical")),
+        width=2,
+        height=1,
+        encoding="rgb8",
+        step=6,
+        data=bytes(range(6)),
+    )
+    state = JointState(header=Header(stamp_ns=5), name=["a", "b"], position=[0.1, -2.5e-7], velocity=[1.0, 2.0])
+    for t, key, message in ((topic("sim/camera/rgb"), image_key, image), (topic("sim/joint_states"), JOINTS, state)):
+        payload = encode(t, key, message)
+        assert payload == message.model_dump_json().encode()
+        assert decode(key, payload, NS).message == message
+    short = image.model_dump_json().replace('"step":6', '"step":7').encode()
+    with pytest.raises(DecodeError, match="expected step\\*height"):
+        decode(image_key, short, NS)
+    with pytest.raises(DecodeError, match="names but"):
+        decode(JOINTS, b'{"header": {"stamp_ns": 1}, "name": ["a"], "position": []}', NS)
 
 
 @pytest.mark.parametrize(
