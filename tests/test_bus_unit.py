@@ -68,9 +68,9 @@ def test_encode_checks_type_and_size_and_decode_round_trips() -> None:
     assert decoded.param == "head" and decoded.topic.name == "cmd/joints/{group}"
 
 
-def test_encode_writes_what_model_dump_json_writes_and_decode_still_runs_the_models_checks() -> None:
-    """The codec calls pydantic's serializer and validator directly (no wrapper, no str between):
-    the same bytes as ``model_dump_json``, and every check of the model, its own validators too."""
+def test_decode_still_runs_the_models_checks_and_encode_writes_what_model_dump_json_writes() -> None:
+    """The codec calls pydantic's validator directly (no wrapper): every check of the model still
+    runs, its own validators too; and it writes what ``model_dump_json`` writes."""
     image_key = key_for("sim/camera/rgb")
     image = RawImage(
         **RawImage.stamp_fields(Header(stamp_ns=3, frame_id="camera_optical")),
