@@ -8,8 +8,9 @@ The queue policy comes from the registry (:class:`schemas.registry.QueuePolicy`)
   dropped, counted and logged as an error (a consumer that slow is a bug to fix, not to hide).
 
 Samples arrive as bytes (:meth:`Subscription.feed`, called in arrival order by the bus's delivery:
-on Zenoh's receive thread only when that is short, see :mod:`services.delivery`) and are decoded only when consumed: by :meth:`recv`,
-:meth:`drain` and :meth:`latest` on the consumer's thread, or just before a callback runs. A
+on Zenoh's receive thread only when that is short, see :mod:`services.delivery`) and are decoded
+only when consumed: by :meth:`recv`, :meth:`drain` and :meth:`latest` on the consumer's thread, or
+just before a callback runs. A
 ``latest`` sample that is replaced unread is never decoded, so a 1.6 MB camera frame nobody looks
 at costs nothing but its copy. Samples that fail validation are counted per key and logged with
 the key and reason when they are decoded; they never reach the consumer and never stop the
