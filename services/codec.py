@@ -41,6 +41,9 @@ def encode(topic: Topic, key: str, message: Message) -> bytes:
     """Serialise ``message`` for ``key`` after checking it is the topic's type and fits."""
     if type(message) is not topic.model:
         raise EncodeError(f"{key}: expected {topic.model.__name__}, got {type(message).__name__}")
+    # not the serializer's to_json (bytes without the str, ~7 µs less cold for a JointState): with it
+    # the recorder's resting memory in tests/test_recorder_bound.py came out up to 30 MB lower and
+    # its growth under the flood past the test's margin (same peak), for a reason not found yet
     payload = message.model_dump_json().encode()
     if len(payload) > topic.max_payload_bytes:
         raise EncodeError(f"{key}: payload of {len(payload)} bytes exceeds the limit of {topic.max_payload_bytes}")
@@ -78,7 +81,7 @@ def decode(key: str, payload: bytes, namespace: str) -> Decoded:
         reason = f"payload of {len(payload)} bytes exceeds the limit of {topic.max_payload_bytes}"
         raise DecodeError(key, reason, "too_large")
     try:
-        message = topic.model.model_validate_json(payload)
+        message = topic.model.__pydantic_validator__.validate_json(payload)  # model_validate_json minus its wrapper
     except ValidationError as exc:
         kind = str(exc.errors(include_url=False)[0]["type"]) if exc.error_count() else "invalid"
         raise DecodeError(key, f"invalid {topic.model.__name__}: {_summarise(exc)}", kind) from None
