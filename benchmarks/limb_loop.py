@@ -7,7 +7,7 @@ From the recording:
 
 - ``deadline_miss_rate``: the fraction of the sim's 200 Hz ticks (``sim/clock``) for which a limb
   sent no command answering that tick's joint states (all four limbs pooled); ``planning_misses``
-  counts those within 1 s after a goal arrived (the plan is computed in the tick that takes it),
+  counts those within 1 s after a goal arrived (while its plan is computed in the planning thread),
   ``misses_answered_with_the_previous_state`` those where a command went out on the tick but
   answered the joint states of the tick before;
 - ``period_jitter_us_p99``: p99 of ``|gap − 5 ms|`` between consecutive commands of one limb as
@@ -15,8 +15,12 @@ From the recording:
 
 In this process, on the same plans:
 
-- ``ik_ms_p99``: wall time of one damped-least-squares solve of the arm per path sample [ms]
-  (warm-started, as the planner does it), over the six actions' mapped human wrist paths;
+- ``ik_ms_p99``: CPU time (this thread's, ``time.thread_time``) of one damped-least-squares step
+  of the arm per path sample [ms] (warm-started from the previous sample's solution and limited
+  to ``iterations_per_sample`` iterations, as the planner's ``track`` does it), over the six
+  actions' mapped human wrist paths; ``ik_wall_ms_p99`` the same in wall time, which on the
+  shared machine includes the time the process was not scheduled (0.1 ms steps taking 10-20 ms
+  every 20 or so samples);
 - ``ik_tracking_error_mm``: per action, the largest distance of the planned wrist from the mapped
   human path [mm] (the arm's 7 joints, the torso as the human model moves it).
 
@@ -52,24 +56,30 @@ LIMBS = tuple(GROUP_OF_LIMB)
 
 def ik_figures(model: HumanMotionModel) -> dict[str, object]:
     planner = MotionPlanner(model, RobotKinematics())
-    times, tracking = [], {}
+    times, walls, tracking = [], [], {}
     arm, torso = LIMB_JOINTS["right_arm"], LIMB_JOINTS["torso"]
     for action in ALL_ACTIONS:
         human = model.trajectory(action, 200.0)
         path = WorkspaceMap().human_to_robot(human.wrist_m)
         plan = planner.plan(action, "human_like")
         tracking[action.key] = round(1e3 * float(plan.ik_error_m.max()), 2)
-        q = np.array([HOME_POSTURE.get(j, 0.0) for j in arm])
+        ik = planner.arm_ik
         adr = planner.kinematics.qpos_address(torso)
-        for i, point in enumerate(path):
+        planner.kinematics.data.qpos[adr] = plan.joints_rad["torso"][0]
+        q = rest = ik.solve(path[0], np.array([HOME_POSTURE.get(j, 0.0) for j in arm])).q_rad  # the start, once
+        for i, point in enumerate(path[1:], start=1):
             planner.kinematics.data.qpos[adr] = plan.joints_rad["torso"][i]
-            started = time.perf_counter()
-            q = planner.arm_ik.solve(point, q).q_rad
-            times.append(1e3 * (time.perf_counter() - started))
+            started, cpu = time.perf_counter(), time.thread_time()
+            q = ik.solve(point, q, rest, ik.iterations_per_sample).q_rad
+            times.append(1e3 * (time.thread_time() - cpu))
+            walls.append(1e3 * (time.perf_counter() - started))
     planner.kinematics.reset()
     return {
         "ik_ms_p50": round(float(np.percentile(times, 50)), 4),
         "ik_ms_p99": round(float(np.percentile(times, 99)), 4),
+        "ik_wall_ms_p50": round(float(np.percentile(walls, 50)), 4),
+        "ik_wall_ms_p99": round(float(np.percentile(walls, 99)), 4),
+        "ik_iterations_per_sample": planner.arm_ik.iterations_per_sample,
         "ik_tracking_error_mm": tracking,
     }
 

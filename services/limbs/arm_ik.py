@@ -35,6 +35,24 @@ class IkResult:
     iterations: int
 
 
+def _solve3(a: np.ndarray, ridge: float, b: np.ndarray) -> np.ndarray:
+    """``(a + ridge·I)⁻¹ b`` for a symmetric 3×3 ``a`` by Cramer's rule on Python floats: a tenth of
+    ``np.linalg.solve``'s call overhead at this size, which dominated an IK iteration."""
+    (a00, a01, a02), (_, a11, a12), (_, _, a22) = a.tolist()
+    a00, a11, a22 = a00 + ridge, a11 + ridge, a22 + ridge
+    b0, b1, b2 = b.tolist()
+    c00, c01, c02 = a11 * a22 - a12 * a12, a02 * a12 - a01 * a22, a01 * a12 - a02 * a11
+    c11, c12, c22 = a00 * a22 - a02 * a02, a01 * a02 - a00 * a12, a00 * a11 - a01 * a01
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    return np.array(
+        [
+            (c00 * b0 + c01 * b1 + c02 * b2) / det,
+            (c01 * b0 + c11 * b1 + c12 * b2) / det,
+            (c02 * b0 + c12 * b1 + c22 * b2) / det,
+        ]
+    )
+
+
 class WristIk:
     """DLS IK of ``site`` over ``joints`` on ``kinematics`` (the other joints stay as set there).
 
@@ -54,6 +72,7 @@ class WristIk:
         tolerance_m: float = 1e-5,
         max_iterations: int = 50,
         max_step_rad: float = 0.02,
+        iterations_per_sample: int = 3,
     ) -> None:
         if not joints:
             raise ValueError("the IK chain needs at least one joint")
@@ -64,6 +83,9 @@ class WristIk:
         self.rest_gain = rest_gain
         self.tolerance_m = tolerance_m
         self.max_iterations = max_iterations
+        if iterations_per_sample < 1:
+            raise ValueError(f"iterations_per_sample must be at least 1, got {iterations_per_sample}")
+        self.iterations_per_sample = iterations_per_sample
         self.max_step_rad = max_step_rad
         self._qadr = kinematics.qpos_address(self.joints)
         self._dof = kinematics.dof_address(self.joints)
@@ -89,35 +111,48 @@ class WristIk:
         return self._jac_p[:, self._dof].copy()
 
     def solve(
-        self, target_chest_m: np.ndarray, q_init_rad: np.ndarray, q_rest_rad: np.ndarray | None = None
+        self,
+        target_chest_m: np.ndarray,
+        q_init_rad: np.ndarray,
+        q_rest_rad: np.ndarray | None = None,
+        max_iterations: int | None = None,
     ) -> IkResult:
-        """Angles (k,) [rad] putting the site at ``target_chest_m`` (3,) [m], from ``q_init_rad`` (k,)."""
+        """Angles (k,) [rad] putting the site at ``target_chest_m`` (3,) [m], from ``q_init_rad`` (k,),
+        in at most ``max_iterations`` steps (default: the solver's)."""
         target = np.asarray(target_chest_m, float)
         if target.shape != (3,) or not np.all(np.isfinite(target)):
             raise ValueError(f"IK target must be a finite point (3,) [m] in the chest frame, got {target!r}")
+        target_world = self.kinematics.chest_to_world(target)
         q = np.clip(np.asarray(q_init_rad, float).copy(), self._lo, self._hi)
         rest = q.copy() if q_rest_rad is None else np.asarray(q_rest_rad, float)
-        error = np.inf
-        for iteration in range(1, self.max_iterations + 1):
-            jac = self.jacobian(q)
-            e = target - self.kinematics.world_to_chest(self.kinematics.data.site_xpos[self._site_id].copy())
-            error = float(np.linalg.norm(e))
-            if error < self.tolerance_m:
-                return IkResult(q, error, iteration - 1)
+        budget = self.max_iterations if max_iterations is None else max_iterations
+        m, d = self.kinematics.model, self.kinematics.data
+        for iteration in range(budget + 1):
+            d.qpos[self._qadr] = q
+            mujoco.mj_kinematics(m, d)
+            e = target_world - d.site_xpos[self._site_id]
+            error = float(np.sqrt(e @ e))
+            if error < self.tolerance_m or iteration == budget:
+                return IkResult(q, error, iteration)
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_jacSite(m, d, self._jac_p, None, self._site_id)
+            jac = self._jac_p[:, self._dof]
             step = self._step(jac, e, rest - q)
             # joints at a limit that the step pushes further out leave the chain for this step
             blocked = ((q <= self._lo) & (step < 0)) | ((q >= self._hi) & (step > 0))
-            if np.any(blocked):
+            if blocked.any():
                 step = self._step(np.where(blocked[None, :], 0.0, jac), e, np.where(blocked, 0.0, rest - q))
             q = np.clip(q + step, self._lo, self._hi)
-        error = float(np.linalg.norm(target - self.position(q)))
-        return IkResult(q, error, self.max_iterations)
+        raise AssertionError("unreachable: the loop returns at iteration == budget")
 
     def _step(self, jac: np.ndarray, error_m: np.ndarray, to_rest_rad: np.ndarray) -> np.ndarray:
         jjt = jac @ jac.T
-        step = jac.T @ np.linalg.solve(jjt + self.damping_m**2 * np.eye(3), error_m)
-        pinv = jac.T @ np.linalg.solve(jjt + 1e-9 * np.eye(3), np.eye(3))
-        return step + (np.eye(len(step)) - pinv @ jac) @ (self.rest_gain * to_rest_rad)
+        step = jac.T @ _solve3(jjt, self.damping_m**2, error_m)
+        if self.rest_gain == 0.0:
+            return step
+        # (I − J⁺J) v = v − Jᵀ (JJᵀ)⁻¹ J v, with a tiny ridge where J loses rank
+        pull = self.rest_gain * to_rest_rad
+        return step + pull - jac.T @ _solve3(jjt, 1e-9, jac @ pull)
 
     def track(
         self,
@@ -127,7 +162,8 @@ class WristIk:
         other_path_rad: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Angles (n, k) [rad] following ``path_chest_m`` (n, 3) [m], each solve warm-started from the
-        previous one and pulled towards the first, and the position errors (n,) [m]. Joints outside
+        previous one, limited to ``iterations_per_sample`` steps and pulled towards the first, and
+        the position errors (n,) [m]. Joints outside
         the chain that move meanwhile (the torso under a human-like arm) are ``other_joints`` with
         their angles ``other_path_rad`` (n, m) [rad]."""
         path = np.asarray(path_chest_m, float)
@@ -147,7 +183,7 @@ class WristIk:
         for i, point in enumerate(path):
             if other_adr is not None and other_path_rad is not None:
                 self.kinematics.data.qpos[other_adr] = other_path_rad[i]
-            result = self.solve(point, q, rest)
+            result = self.solve(point, q, rest, None if i == 0 else self.iterations_per_sample)
             if i > 0 and np.max(np.abs(result.q_rad - q)) > self.max_step_rad:
                 bounded = q + np.clip(result.q_rad - q, -self.max_step_rad, self.max_step_rad)
                 result = IkResult(bounded, float(np.linalg.norm(point - self.position(bounded))), result.iterations)

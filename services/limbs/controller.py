@@ -25,22 +25,25 @@ commands then pass a looser safety clamp. The eyes are computed each tick from t
 
 from __future__ import annotations
 
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from schemas.planner import MotionGoal
+from services.limbs.eye_commands import eyes_led, eyes_towards
+from services.limbs.goal_preparation import REACH_TOLERANCE_M, PreparedGoal, prepare_goal
 from services.limbs.goals import CheckedGoal, GoalRefused, check_goal
 from services.limbs.plans import ActionPlan, MotionPlanner
-from services.limbs.rate_limits import COMMAND_LIMIT_FACTOR, RATE_LIMITS, JointRateLimits, RateLimiter, limit_path
-from services.limbs.servo_lead import lead_compensated, servo_inertia_terms_s2, servo_time_constants_s
-from services.limbs.vor import eye_angles_towards
+from services.limbs.rate_limits import COMMAND_LIMIT_FACTOR, RATE_LIMITS, JointRateLimits, RateLimiter
+from services.limbs.servo_lead import servo_inertia_terms_s2, servo_time_constants_s
 from services.motion.minimum_jerk import minimum_jerk_progress
 from sim.joints import HOME_POSTURE, LIMB_JOINTS
 
 LIMBS = ("eyes", "head", "torso", "right_arm")
-REACH_TOLERANCE_M = 0.01
-"""A wrist goal the arm and torso cannot bring the wrist within this distance of is refused [m]."""
+PLAN_ALLOWANCE_S = 0.25
+"""Sim time a background plan is given before the tick that takes it up [s] (the arm's plan takes
+about 0.1 s of wall time on a quiet core)."""
 
 
 @dataclass(frozen=True)
@@ -51,6 +54,13 @@ class StatusUpdate:
     state: str
     progress: float = 0.0
     detail: str = ""
+
+
+@dataclass
+class _Pending:
+    goal: CheckedGoal
+    outcome: Future[PreparedGoal | GoalRefused]
+    due_ns: int
 
 
 @dataclass
@@ -75,6 +85,8 @@ class LimbController:
         period_s: float = 0.005,
         delay_s: float = 0.005,
         state_timeout_s: float = 0.05,
+        background: bool = False,
+        plan_allowance_s: float = PLAN_ALLOWANCE_S,
     ) -> None:
         if limb not in LIMBS:
             raise ValueError(f"limb {limb!r} is not one of {list(LIMBS)}")
@@ -88,6 +100,8 @@ class LimbController:
         planner.kinematics.reset()
         self.inertia_terms_s2 = servo_inertia_terms_s2(planner.kinematics.model, planner.kinematics.data, self.joints)
         planner.kinematics.reset()
+        self.kinematics = planner.kinematics.fork()
+        """The tick's own kinematics (the eyes' VOR): the planner's may be busy in the worker."""
         self.limits = RATE_LIMITS[limb]  # type: ignore[index]
         self.limiter = RateLimiter(
             JointRateLimits(
@@ -97,70 +111,77 @@ class LimbController:
             period_s,
         )
         self.active: _Active | None = None
+        self.pending: _Pending | None = None
+        self.plan_allowance_ns = round(plan_allowance_s * 1e9)
+        self.plans_late = 0
+        """Plans not ready at their due tick (the tick waited for them)."""
+        self._worker = ThreadPoolExecutor(1, thread_name_prefix=f"plan-{limb}") if background else None
         self.holding_since_ns: int | None = None
         self.last_goal_id = ""
         self._pending: list[StatusUpdate] = []
 
     # -- goals ------------------------------------------------------------------------------------
     def on_goal(self, goal: MotionGoal, now_ns: int) -> list[StatusUpdate]:
-        """Check a goal and start it (pre-empting a running one) or refuse it."""
-        out: list[StatusUpdate] = []
+        """Check a goal and start it (pre-empting a running one) or refuse it; in the background
+        mode only the quick checks happen here and the rest at the goal's due tick (:meth:`step`)."""
         try:
             if self.holding_since_ns is not None:
                 raise GoalRefused("holding: no recent sim/joint_states, so no goal can start until they are back")
             checked = check_goal(goal, self.limb, now_ns)
-            if checked.wrist_goal_m is not None:
-                if checked.style != "minimum_jerk":
-                    raise GoalRefused(
-                        "a wrist point (pose) is a goal for style 'minimum_jerk' only: the human-like "
-                        "controller follows the model's path to the action's own goal"
-                    )
-                error = self.planner.reach_error_m(np.asarray(checked.wrist_goal_m))
-                if error > REACH_TOLERANCE_M:
-                    raise GoalRefused(
-                        f"target {np.round(checked.wrist_goal_m, 3).tolist()} m (chest frame) is out of reach: "
-                        f"arm and torso together stay {100 * error:.1f} cm from it (tolerance "
-                        f"{100 * REACH_TOLERANCE_M:.0f} cm)"
-                    )
-            try:
-                plan = self.planner.plan(
-                    checked.action,
-                    checked.style,
-                    checked.seed,
-                    checked.wrist_goal_m,
-                    self.limb,
-                    checked.seat_bearing_rad,
+            if checked.wrist_goal_m is not None and checked.style != "minimum_jerk":
+                raise GoalRefused(
+                    "a wrist point (pose) is a goal for style 'minimum_jerk' only: the human-like "
+                    "controller follows the model's path to the action's own goal"
                 )
-            except ValueError as exc:  # a seat off the arc, no conditioned model
-                raise GoalRefused(str(exc)) from None
         except GoalRefused as exc:
-            running = (
-                f"; goal {self.active.goal.goal_id!r} continues" if self.active is not None else "; holding posture"
+            return [self._refused(goal.goal_id, exc)]
+        if self._worker is None:
+            return self._take_up(checked, self._prepare(checked), now_ns)
+        out = []
+        if self.pending is not None:
+            out.append(
+                StatusUpdate(
+                    self.pending.goal.goal_id,
+                    "cancelled",
+                    0.0,
+                    f"superseded by goal {goal.goal_id!r} before it started",
+                )
             )
-            return [StatusUpdate(goal.goal_id, "refused", 0.0, f"{exc}{running}")]
+        due = min(checked.start_ns, now_ns + self.plan_allowance_ns)
+        self.pending = _Pending(checked, self._worker.submit(self._prepare, checked), due)
+        return out
+
+    def close(self) -> None:
+        """Stop the planning thread (a plan under way is abandoned)."""
+        if self._worker is not None:
+            self._worker.shutdown(wait=False, cancel_futures=True)
+
+    def _refused(self, goal_id: str, exc: GoalRefused) -> StatusUpdate:
+        running = f"; goal {self.active.goal.goal_id!r} continues" if self.active is not None else "; holding posture"
+        return StatusUpdate(goal_id, "refused", 0.0, f"{exc}{running}")
+
+    def _prepare(self, checked: CheckedGoal) -> PreparedGoal | GoalRefused:
+        return prepare_goal(
+            checked, self.planner, self.limb, self.limits, self.period_s, self.delay_s,
+            self.time_constants_s, self.inertia_terms_s2,
+        )  # fmt: skip
+
+    def _take_up(self, checked: CheckedGoal, prepared: PreparedGoal | GoalRefused, now_ns: int) -> list[StatusUpdate]:
+        if isinstance(prepared, GoalRefused):
+            return [self._refused(checked.goal_id, prepared)]
+        out: list[StatusUpdate] = []
         if self.active is not None:
             out.append(
                 StatusUpdate(
                     self.active.goal.goal_id,
                     "cancelled",
                     self._progress(now_ns),
-                    f"pre-empted by goal {goal.goal_id!r}",
+                    f"pre-empted by goal {checked.goal_id!r}",
                 )
             )
-        current = self.limiter.position
-        commands = (
-            lead_compensated(
-                limit_path(plan.joints_rad[self.limb], self.limits, self.period_s),
-                self.period_s,
-                self.time_constants_s,
-                self.delay_s,
-                self.inertia_terms_s2,
-            )
-            if self.limb != "eyes"
-            else np.zeros((plan.n_samples, 0))
-        )
-        self.active = _Active(checked, plan, commands, current, now_ns)
-        self.last_goal_id = goal.goal_id
+        plan = prepared.plan
+        self.active = _Active(checked, plan, prepared.commands, self.limiter.position, now_ns)
+        self.last_goal_id = checked.goal_id
         detail = (
             f"{checked.action.key} {checked.style} from {checked.start_ns * 1e-9:.3f} s for {plan.duration_s:.2f} s"
         )
@@ -168,8 +189,18 @@ class LimbController:
             detail += f"; the wrist ends {100 * plan.ik_error_m[-1]:.1f} cm short of the goal (the arm cannot reach it with this torso)"
         if plan.clipped:
             detail += f"; clipped to joint limits: {', '.join(plan.clipped)}"
-        out.append(StatusUpdate(goal.goal_id, "accepted", 0.0, detail))
+        out.append(StatusUpdate(checked.goal_id, "accepted", 0.0, detail))
         return out
+
+    def _take_up_due(self, now_ns: int) -> list[StatusUpdate]:
+        """The pending goal's plan, at its due tick (waiting for the worker if it is not ready)."""
+        pending = self.pending
+        if pending is None or now_ns < pending.due_ns:
+            return []
+        self.pending = None
+        if not pending.outcome.done():
+            self.plans_late += 1
+        return self._take_up(pending.goal, pending.outcome.result(), now_ns)
 
     def _progress(self, now_ns: int) -> float:
         if self.active is None:
@@ -205,6 +236,7 @@ class LimbController:
             self.holding_since_ns = None
         if self.limiter.position is None:
             self.limiter.reset(self._measured_posture(measured))
+        out += self._take_up_due(now_ns)
         target = self._target(now_ns, measured, measured_velocity or {}, out)
         return self.limiter.step(target), out
 
@@ -224,6 +256,13 @@ class LimbController:
                     )
                 )
                 self.active = None
+            if self.pending is not None:
+                out.append(
+                    StatusUpdate(
+                        self.pending.goal.goal_id, "failed", 0.0, f"lost sim/joint_states ({age}) before it started"
+                    )
+                )
+                self.pending = None
             out.append(
                 StatusUpdate(self.last_goal_id, "holding", 0.0, f"sim/joint_states {age}: holding the last command")
             )
@@ -243,7 +282,7 @@ class LimbController:
         plan, start = a.plan, a.goal.start_ns
         if now_ns < start:  # blend into the plan's first sample, arriving at the start time
             if self.limb == "eyes":
-                return self._eyes(plan.gaze_points_m[0], measured, velocity)
+                return eyes_towards(self.kinematics, plan.gaze_points_m[0], measured, velocity)
             if a.blend_from is None:
                 a.blend_from = held
             span = max(start - a.accepted_ns, 1)
@@ -262,32 +301,8 @@ class LimbController:
             a.last_progress_report = progress
             out.append(StatusUpdate(a.goal.goal_id, "running", progress))
         if self.limb == "eyes":
-            return self._eyes_led(plan.gaze_points_m, index, measured, velocity)
+            return eyes_led(
+                self.kinematics, plan.gaze_points_m, index, measured, velocity, self.period_s, self.delay_s,
+                self.time_constants_s, self.inertia_terms_s2,
+            )  # fmt: skip
         return a.commands[index]
-
-    def _eyes(
-        self, point_m: np.ndarray, measured: dict[str, float], velocity: dict[str, float], ahead_s: float = 0.0
-    ) -> np.ndarray:
-        """Eye angles towards ``point_m`` with torso and neck where they will be ``ahead_s`` from the
-        measurement (at their measured velocity)."""
-        kin = self.planner.kinematics
-        names = LIMB_JOINTS["torso"] + LIMB_JOINTS["head"]
-        head = {n: measured.get(n, 0.0) + ahead_s * velocity.get(n, 0.0) for n in names}
-        kin.set_joints(head | {j: 0.0 for j in self.joints})
-        origin, rotation = kin.eyes_frame_chest()
-        return eye_angles_towards(point_m, origin, rotation)
-
-    def _eyes_led(
-        self, points_m: np.ndarray, index: int, measured: dict[str, float], velocity: dict[str, float]
-    ) -> np.ndarray:
-        """The eyes' command: the VOR angles at ``delay_s`` ahead, with the servo's lag and inertia
-        inverted on the angles' own velocity and acceleration (central differences over ±1 tick)."""
-        dt, lead = self.period_s, self.delay_s
-        last = len(points_m) - 1
-        angles = [
-            self._eyes(points_m[min(max(index + round(lead / dt) + k, 0), last)], measured, velocity, lead + k * dt)
-            for k in (-1, 0, 1)
-        ]
-        rate = (angles[2] - angles[0]) / (2 * dt)
-        acceleration = (angles[2] - 2 * angles[1] + angles[0]) / dt**2
-        return angles[1] + self.time_constants_s * rate + self.inertia_terms_s2 * acceleration

@@ -42,6 +42,17 @@ class RobotKinematics:
         self._chest_origin_world = -world_to_chest(np.zeros(3))
         self.reset()
 
+    def fork(self) -> RobotKinematics:
+        """The same model with a private ``MjData`` at home: for a thread of its own (one ``MjData``
+        must never be used by two threads at once)."""
+        other = object.__new__(RobotKinematics)
+        other.model = self.model
+        other.data = mujoco.MjData(self.model)
+        other.joint_limits = self.joint_limits
+        other._chest_origin_world = self._chest_origin_world
+        other.reset()
+        return other
+
     def reset(self) -> None:
         """Every joint at the home posture (:data:`sim.joints.HOME_POSTURE`, others at 0)."""
         self.data.qpos[:] = self.model.qpos0

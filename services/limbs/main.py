@@ -6,9 +6,10 @@ Each limb is its own process and lockstep participant (named after the limb: ``e
 demonstrations per action with ``--seed``, deterministic), builds the iCub's kinematics, and every
 tick (``ticks(bus, 0.005, stop, participant=limb)``) reads the newest ``sim/joint_states`` and the
 goals on ``motion/goal/{limb}``, steps :class:`~services.limbs.controller.LimbController`, and
-publishes ``cmd/joints/{group}`` and ``motion/status/{limb}``. A goal's plan is computed in the
-tick it arrives (up to about 0.5 s of wall time for an arm IK over a whole path; in lockstep the
-sim waits for it).
+publishes ``cmd/joints/{group}`` and ``motion/status/{limb}``. A goal's plan is computed in a
+thread of its own while the ticks go on, and taken up at a tick fixed in sim time
+(``LimbController(background=True)``); the GIL's switch interval is cut to 0.5 ms so that thread
+delays a tick by at most that much.
 """
 
 from __future__ import annotations
@@ -34,6 +35,9 @@ from services.runtime import service_main
 from services.ticks import ticks
 
 log = logging.getLogger("surrogate.limb")
+
+GIL_SWITCH_INTERVAL_S = 0.0005
+"""How long the planning thread may hold the GIL while the tick waits for it [s] (Python's default: 5 ms)."""
 
 GROUP_OF_LIMB = {"eyes": "eyes", "head": "head", "torso": "torso", "arm": "right_arm"}
 """Service (and lockstep participant) name → the limb group it commands and reports on."""
@@ -75,12 +79,15 @@ def controller_for(cfg: LimbConfig, model: HumanMotionModel | None = None) -> Li
         demos = generate_demonstrations(cfg.trials, seed=cfg.seed)
         conditioned = {str(kind): TaskConditionedModel(kind).fit(demos) for kind in ACTION_KINDS}
     planner = MotionPlanner(model or human_model(cfg), RobotKinematics(), cfg.period_s, conditioned)
-    return LimbController(GROUP_OF_LIMB[cfg.limb], planner, cfg.period_s, cfg.delay_s, cfg.state_timeout_s)
+    return LimbController(
+        GROUP_OF_LIMB[cfg.limb], planner, cfg.period_s, cfg.delay_s, cfg.state_timeout_s, background=True
+    )
 
 
 def run(bus: Bus, cfg: LimbConfig, stop: threading.Event, controller: LimbController | None = None) -> None:
     group = GROUP_OF_LIMB[cfg.limb]
     ctrl = controller or controller_for(cfg)
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     states = bus.subscribe("sim/joint_states")
     goals = bus.subscribe("motion/goal/{limb}", group)
     command_pub = bus.publisher("cmd/joints/{group}", group)
@@ -119,6 +126,7 @@ def run(bus: Bus, cfg: LimbConfig, stop: threading.Event, controller: LimbContro
                 header = command_pub.header(stamp if stamp is not None else tick.stamp_ns)
                 command_pub.publish(JointCommand(header=header, group=group, name=names, position=command.tolist()))  # type: ignore[arg-type]
     finally:
+        ctrl.close()
         states.close()
         goals.close()
 
