@@ -61,17 +61,21 @@ SECOND_TABLE_TOP_Z = 0.55
 ROUND_TABLE_CENTRE = (3.35, -1.3)
 ROUND_TABLE_RADIUS = 0.45
 ROUND_TABLE_TOP_Z = 0.55
-ACTOR_STANCE = Stance(ROUND_TABLE_CENTRE[0] - ROUND_TABLE_RADIUS - 0.17, ROUND_TABLE_CENTRE[1], 0.0)
+ACTOR_TABLE_GAP = 0.10
+"""The robot's base frame stands this far behind the round table's edge [m] (0.17 until the reach
+study of docs/motion.md: nearer, every placing spot is within the arm's reach with a human's torso)."""
+ACTOR_STANCE = Stance(ROUND_TABLE_CENTRE[0] - ROUND_TABLE_RADIUS - ACTOR_TABLE_GAP, ROUND_TABLE_CENTRE[1], 0.0)
 """The robot (the actor) stands at the table's edge facing its centre."""
 PARTNER_BEARINGS_RAD = {"S1": np.deg2rad(75.0), "S2": 0.0, "S3": np.deg2rad(-75.0)}
 """Bearing of each partner's seat from the table centre, relative to the actor's heading
 (positive: to the actor's left)."""
 PARTNER_DISTANCE = 0.85
 """Seat distance from the table centre [m]."""
-PLACING_BEARINGS_RAD = {"P1": np.deg2rad(35.0), "P2": 0.0, "P3": np.deg2rad(-35.0)}
-"""Bearing of each placing spot from the actor's chest (left, centre, right)."""
-PLACING_REACH = 0.33
-"""Distance of the placing spots from the robot base, horizontally [m]."""
+PLACING_BEARINGS_RAD = {"P1": np.deg2rad(30.0), "P2": 0.0, "P3": np.deg2rad(-30.0)}
+"""Bearing of each placing spot from the actor's chest (left, centre, right); ±35° until the reach study."""
+PLACING_REACH = 0.23
+"""Distance of the placing spots from the robot base, horizontally [m] (0.33 until the reach study:
+P1 and P2 were 10 and 3 cm beyond the arm with the torso a human would use)."""
 
 
 def partner_seat(name: str) -> Stance:

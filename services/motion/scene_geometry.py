@@ -23,10 +23,14 @@ BASE_HEIGHT_M = 0.64
 """The iCub's base frame above the floor on the planar base (feet hovering 1 cm) [m]; 1 cm lower standing on a free base."""
 WRIST_ABOVE_SPOT_M = 0.09
 """Wrist height above the table when the held can stands on a spot [m] (robot scale)."""
-HANDOVER_REACH = 0.8
-"""For giving, the wrist is held out to this fraction of the arm's length from the shoulder."""
-OBJECT_START_ROBOT_M = np.array([0.17, -0.10, -0.18])
-"""The wrist holding the object at motion onset (after the grasp, in front of the right side) [m]."""
+HANDOVER_REACH = 0.85
+"""For giving, the wrist is held out to this fraction of the arm's length from the shoulder (0.8
+left the arm 1 cm short of S1's handover: folded across the body, the elbow runs out of range)."""
+OBJECT_START_ROBOT_M = np.array([0.11, -0.07, -0.21])
+"""The wrist holding the object at motion onset (after the grasp, in front of the right side) [m]
+((0.17, −0.10, −0.18) until the placing spots came nearer: it lay 3 cm from P3, so placing right
+hardly moved; here in the same direction from the chest (32° right) but nearer the body: 10 cm
+from P3, 14 from P2, 21 from P1, the elbow at 83°)."""
 
 
 def _chest_origin_world() -> np.ndarray:
