@@ -52,7 +52,8 @@ def test_the_plan_is_taken_up_at_its_due_tick_and_equals_the_in_tick_plan() -> N
         (accepted_at, accepted) = statuses[0]
         assert accepted.state == "accepted" and accepted_at == 100 * MS, (accepted_at, accepted)
         assert background.active is not None and inline.active is not None
-        np.testing.assert_array_equal(background.active.commands, inline.active.commands)
+        np.testing.assert_array_equal(background.active.reference, inline.active.reference)
+        np.testing.assert_array_equal(background.active.plan.wrist_m, inline.active.plan.wrist_m)
         assert background.plans_late in (0, 1)
     finally:
         background.close()

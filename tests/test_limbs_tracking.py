@@ -28,7 +28,12 @@ def test_joints_follow_the_plan(style: str) -> None:
     record = run_goal(p, "give", "right", style, lead_in_s=LEAD_IN_S)
     plan = p.plan(Action("give", "right"), style)
     rms = {limb: _tracking_rms_deg(record, plan.joints_rad[limb], limb) for limb in ("head", "torso", "right_arm")}
-    assert rms["torso"] < 0.2 and rms["right_arm"] < 0.4 and rms["head"] < (0.8 if style == "human_like" else 2.0), rms
+    # the arm: 0.4° until the object's start moved nearer the body (the layout's reach study); the
+    # longer reach now leaves 0.52° / 0.76° (human-like / baseline), most of it in the first 0.2 s
+    arm_bound = 0.6 if style == "human_like" else 0.85
+    assert (
+        rms["torso"] < 0.2 and rms["right_arm"] < arm_bound and rms["head"] < (0.8 if style == "human_like" else 2.0)
+    ), rms
     finals = [u.state for _, u in record.statuses if u.state in ("succeeded", "failed", "cancelled")]
     assert finals == ["succeeded"] * 4
 

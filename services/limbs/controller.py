@@ -6,8 +6,9 @@ reference into servo-lag-compensated commands (:mod:`services.limbs.servo_lead`)
 looks them up. Its states:
 
 - **idle**: holds the posture it last commanded (or, at start, the measured one);
-- **accepted** (goal checked, start in the future): blends by minimum jerk from the posture at
-  acceptance to the plan's first sample, arriving at the start time;
+- **accepted** (goal checked, start in the future): a lead-in from the posture at acceptance to
+  the plan's first sample, arriving at the start time with the plan's velocity and acceleration
+  (:mod:`services.limbs.preroll`);
 - **running**: the plan, sample ``round((now − start) / period)``; after its end, the last sample
   held and the goal ``succeeded``;
 - a new valid goal **pre-empts** the current one (``cancelled``, naming the new goal); a refused
@@ -35,9 +36,9 @@ from services.limbs.eye_commands import eyes_led, eyes_towards
 from services.limbs.goal_preparation import REACH_TOLERANCE_M, PreparedGoal, prepare_goal
 from services.limbs.goals import CheckedGoal, GoalRefused, check_goal
 from services.limbs.plans import ActionPlan, MotionPlanner
-from services.limbs.rate_limits import COMMAND_LIMIT_FACTOR, RATE_LIMITS, JointRateLimits, RateLimiter
-from services.limbs.servo_lead import servo_inertia_terms_s2, servo_time_constants_s
-from services.motion.minimum_jerk import minimum_jerk_progress
+from services.limbs.preroll import lead_in
+from services.limbs.rate_limits import COMMAND_LIMIT_FACTOR, RATE_LIMITS, JointRateLimits, RateLimiter, limit_path
+from services.limbs.servo_lead import lead_compensated, servo_inertia_terms_s2, servo_time_constants_s
 from sim.joints import HOME_POSTURE, LIMB_JOINTS
 
 LIMBS = ("eyes", "head", "torso", "right_arm")
@@ -68,8 +69,10 @@ class _Active:
     goal: CheckedGoal
     plan: ActionPlan
     commands: np.ndarray  # (n, k) [rad], joints only (the eyes compute theirs each tick)
-    blend_from: np.ndarray | None
+    reference: np.ndarray  # (n, k) [rad], the rate-limited reference the commands compensate
     accepted_ns: int
+    lead_in: np.ndarray | None = None  # (m, k) [rad] commands from lead_in_from_ns to the start
+    lead_in_from_ns: int = 0
     running: bool = False
     last_progress_report: float = field(default=-1.0)
 
@@ -98,8 +101,9 @@ class LimbController:
         self.joints = LIMB_JOINTS[limb]  # type: ignore[index]
         self.time_constants_s = servo_time_constants_s(self.joints)
         planner.kinematics.reset()
-        self.inertia_terms_s2 = servo_inertia_terms_s2(planner.kinematics.model, planner.kinematics.data, self.joints)
-        planner.kinematics.reset()
+        kin = planner.kinematics
+        self.inertia_terms_s2 = servo_inertia_terms_s2(kin.model, kin.data, self.joints)
+        kin.reset()
         self.kinematics = planner.kinematics.fork()
         """The tick's own kinematics (the eyes' VOR): the planner's may be busy in the worker."""
         self.limits = RATE_LIMITS[limb]  # type: ignore[index]
@@ -180,7 +184,7 @@ class LimbController:
                 )
             )
         plan = prepared.plan
-        self.active = _Active(checked, plan, prepared.commands, self.limiter.position, now_ns)
+        self.active = _Active(checked, plan, prepared.commands, prepared.reference, now_ns)
         self.last_goal_id = checked.goal_id
         detail = (
             f"{checked.action.key} {checked.style} from {checked.start_ns * 1e-9:.3f} s for {plan.duration_s:.2f} s"
@@ -201,6 +205,21 @@ class LimbController:
         if not pending.outcome.done():
             self.plans_late += 1
         return self._take_up(pending.goal, pending.outcome.result(), now_ns)
+
+    def _start_lead_in(self, a: _Active, held: np.ndarray, now_ns: int) -> None:
+        """The commands from ``now_ns`` to the start: a lead-in in the reference from ``held``
+        (:mod:`services.limbs.preroll`), compensated together with the plan, whose commands are
+        replaced by the joint compensation's (continuous across the start)."""
+        n = max(round((a.goal.start_ns - now_ns) * 1e-9 / self.period_s), 1)
+        if self.limb == "eyes" or len(a.reference) < 4:
+            a.lead_in, a.lead_in_from_ns = np.repeat(held[None, :], n, axis=0), now_ns
+            return
+        path = np.vstack([lead_in(held, a.reference, n, self.period_s), a.reference])
+        commands = lead_compensated(
+            limit_path(path, self.limits, self.period_s), self.period_s, self.time_constants_s, self.delay_s,
+            self.inertia_terms_s2,
+        )  # fmt: skip
+        a.lead_in, a.commands, a.lead_in_from_ns = commands[:n], commands[n:], now_ns
 
     def _progress(self, now_ns: int) -> float:
         if self.active is None:
@@ -283,11 +302,11 @@ class LimbController:
         if now_ns < start:  # blend into the plan's first sample, arriving at the start time
             if self.limb == "eyes":
                 return eyes_towards(self.kinematics, plan.gaze_points_m[0], measured, velocity)
-            if a.blend_from is None:
-                a.blend_from = held
-            span = max(start - a.accepted_ns, 1)
-            s, _, _ = minimum_jerk_progress(np.array([(now_ns - a.accepted_ns) / span]), 1.0)
-            return a.blend_from + float(s[0]) * (a.commands[0] - a.blend_from)
+            if a.lead_in is None:
+                self._start_lead_in(a, held, now_ns)
+            assert a.lead_in is not None
+            k = round((now_ns - a.lead_in_from_ns) * 1e-9 / self.period_s)
+            return a.lead_in[min(max(k, 0), len(a.lead_in) - 1)]
         index = round((now_ns - start) * 1e-9 / self.period_s)
         progress = self._progress(now_ns)
         if not a.running:

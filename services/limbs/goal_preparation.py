@@ -28,6 +28,8 @@ class PreparedGoal:
 
     plan: ActionPlan
     commands: np.ndarray
+    reference: np.ndarray
+    """(n, k) [rad]: the limb's reference after the rate limits, the one ``commands`` compensate."""
 
 
 def prepare_goal(
@@ -52,11 +54,18 @@ def prepare_goal(
             )
     try:
         plan = planner.plan(
-            checked.action, checked.style, checked.seed, checked.wrist_goal_m, limb, checked.seat_bearing_rad
+            checked.action,
+            checked.style,
+            checked.seed,
+            checked.wrist_goal_m,
+            limb,
+            checked.seat_bearing_rad,
         )
     except ValueError as exc:  # a seat off the arc, no conditioned model
         return GoalRefused(str(exc))
     if limb == "eyes":
-        return PreparedGoal(plan, np.zeros((plan.n_samples, 0)))
+        empty = np.zeros((plan.n_samples, 0))
+        return PreparedGoal(plan, empty, empty)
     reference = limit_path(plan.joints_rad[limb], limits, period_s)
-    return PreparedGoal(plan, lead_compensated(reference, period_s, time_constants_s, delay_s, inertia_terms_s2))
+    commands = lead_compensated(reference, period_s, time_constants_s, delay_s, inertia_terms_s2)
+    return PreparedGoal(plan, commands, reference)

@@ -1,0 +1,36 @@
+"""The lead-in before a goal's start leaves the held posture at rest and arrives at the plan's first
+sample moving as the plan does (velocity and acceleration), so the commands are continuous across the start."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from services.limbs.preroll import lead_in, start_derivatives
+
+DT = 0.005
+
+
+def _reference() -> np.ndarray:
+    t = np.arange(200)[:, None] * DT
+    return np.hstack([0.3 + 0.2 * t + 0.5 * t**2, -0.1 - 0.4 * t + 0.1 * np.sin(3 * t)])
+
+
+def test_the_lead_in_leaves_at_rest_and_joins_the_reference_with_its_velocity_and_acceleration() -> None:
+    ref, held = _reference(), np.array([-0.2, 0.4])
+    pre = lead_in(held, ref, 100, DT)
+    path = np.vstack([pre, ref])
+    np.testing.assert_allclose(pre[0], held)
+    v = np.gradient(path, DT, axis=0)
+    assert np.abs(v[0]).max() < 1e-3 and np.abs(v[1]).max() < 0.05  # leaves at rest
+    np.testing.assert_allclose(v[100], v[103], atol=0.02)  # no velocity step at the start
+    v0, a0 = start_derivatives(ref, DT)
+    np.testing.assert_allclose(v0, [0.2, -0.4 + 0.3], atol=1e-4)
+    np.testing.assert_allclose(a0, [1.0, 0.0], atol=1e-2)
+
+
+def test_the_lead_in_refuses_what_it_cannot_build() -> None:
+    with pytest.raises(ValueError, match="at least one sample"):
+        lead_in(np.zeros(2), _reference(), 0, DT)
+    with pytest.raises(ValueError, match=r"n >= 4"):
+        start_derivatives(np.zeros((3, 2)), DT)
