@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.limbs.preroll import lead_in, start_derivatives
+from services.limbs.preroll import lead_in, lead_out, start_derivatives
 
 DT = 0.005
 
@@ -34,3 +34,14 @@ def test_the_lead_in_refuses_what_it_cannot_build() -> None:
         lead_in(np.zeros(2), _reference(), 0, DT)
     with pytest.raises(ValueError, match=r"n >= 4"):
         start_derivatives(np.zeros((3, 2)), DT)
+
+
+def test_the_lead_out_leaves_the_reference_moving_as_it_ends_and_comes_to_rest() -> None:
+    ref = _reference()
+    after = lead_out(ref, 60, DT)
+    path = np.vstack([ref, after])
+    v = np.gradient(path, DT, axis=0)
+    np.testing.assert_allclose(v[len(ref) - 2], v[len(ref) + 1], atol=0.02)  # no velocity step at the end
+    assert np.abs(v[-1]).max() < 1e-2 and np.abs(after[-1] - after[-2]).max() < 1e-5  # at rest
+    with pytest.raises(ValueError, match="at least one sample"):
+        lead_out(ref, 0, DT)

@@ -116,6 +116,8 @@ class LimbController:
         )
         self.active: _Active | None = None
         self.pending: _Pending | None = None
+        self._coast: np.ndarray | None = None  # (m, k) [rad]: the ended goal's lead-out commands
+        self._coast_from_ns = 0
         self.plan_allowance_ns = round(plan_allowance_s * 1e9)
         self.plans_late = 0
         """Plans not ready at their due tick (the tick waited for them)."""
@@ -184,6 +186,7 @@ class LimbController:
                 )
             )
         plan = prepared.plan
+        self._coast = None
         self.active = _Active(checked, plan, prepared.commands, prepared.reference, now_ns)
         self.last_goal_id = checked.goal_id
         detail = (
@@ -264,6 +267,7 @@ class LimbController:
     ) -> tuple[np.ndarray | None, list[StatusUpdate]]:
         if self.holding_since_ns is None and self.limiter.position is not None:
             self.holding_since_ns = now_ns
+            self._coast = None
             age = "never received" if stamp_ns is None else f"none for {(now_ns - stamp_ns) * 1e-9:.3f} s"
             if self.active is not None:
                 out.append(
@@ -296,8 +300,11 @@ class LimbController:
         held = self.limiter.position
         assert held is not None
         a = self.active
-        if a is None:
-            return held
+        if a is None:  # after a goal's end: its lead-out, then the last command held
+            if self._coast is None or len(self._coast) == 0:
+                return held
+            k = round((now_ns - self._coast_from_ns) * 1e-9 / self.period_s) - 1
+            return self._coast[min(max(k, 0), len(self._coast) - 1)]
         plan, start = a.plan, a.goal.start_ns
         if now_ns < start:  # blend into the plan's first sample, arriving at the start time
             if self.limb == "eyes":
@@ -316,6 +323,7 @@ class LimbController:
             out.append(StatusUpdate(a.goal.goal_id, "succeeded", 1.0, f"ended at {now_ns * 1e-9:.3f} s"))
             self.active = None
             index = plan.n_samples - 1
+            self._coast, self._coast_from_ns = a.commands[plan.n_samples :], now_ns
         elif progress - a.last_progress_report >= 0.25:
             a.last_progress_report = progress
             out.append(StatusUpdate(a.goal.goal_id, "running", progress))

@@ -14,6 +14,7 @@ import numpy as np
 
 from services.limbs.goals import CheckedGoal, GoalRefused
 from services.limbs.plans import ActionPlan, MotionPlanner
+from services.limbs.preroll import LEAD_OUT_S, lead_out
 from services.limbs.rate_limits import JointRateLimits, limit_path
 from services.limbs.servo_lead import lead_compensated
 
@@ -29,7 +30,8 @@ class PreparedGoal:
     plan: ActionPlan
     commands: np.ndarray
     reference: np.ndarray
-    """(n, k) [rad]: the limb's reference after the rate limits, the one ``commands`` compensate."""
+    """(n + m, k) [rad]: the limb's reference (the plan's n samples and m of lead-out,
+    :func:`~services.limbs.preroll.lead_out`) after the rate limits, the one ``commands`` compensate."""
 
 
 def prepare_goal(
@@ -66,6 +68,8 @@ def prepare_goal(
     if limb == "eyes":
         empty = np.zeros((plan.n_samples, 0))
         return PreparedGoal(plan, empty, empty)
-    reference = limit_path(plan.joints_rad[limb], limits, period_s)
+    planned = plan.joints_rad[limb]
+    ending = lead_out(planned, round(LEAD_OUT_S / period_s), period_s)  # past the end, to rest
+    reference = limit_path(np.vstack([planned, ending]), limits, period_s)
     commands = lead_compensated(reference, period_s, time_constants_s, delay_s, inertia_terms_s2)
     return PreparedGoal(plan, commands, reference)

@@ -1,5 +1,10 @@
-"""The lead-in before a goal's start: from the posture held to the plan's first sample, arriving
-*moving as the plan does*.
+"""The lead-in before a goal's start and the lead-out after its end: the joints enter and leave
+the plan *moving as the plan does*, so its first and last samples carry no step.
+
+The lead-out is the same story at the other end: the model's trajectories end still moving
+(0.5-3 °/s) and the plan's last sample used to be held, a velocity step (and, through the lag
+compensation's ``T q̇`` term, a command step) right at the end of Table I's window. The
+reference now continues for :data:`LEAD_OUT_S` past the end by a quintic that brings it to rest.
 
 The human model's trajectories do not start at rest: the GMR's mean leaves its first sample at a
 few degrees per second (0.6-7 °/s for head and torso) and with some acceleration. A blend that
@@ -14,6 +19,9 @@ compensation runs over lead-in and plan together, so the commands are continuous
 from __future__ import annotations
 
 import numpy as np
+
+LEAD_OUT_S = 0.3
+"""How long the reference runs on after the plan's end, coming to rest [s]."""
 
 
 def start_derivatives(reference_rad: np.ndarray, period_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -33,9 +41,9 @@ def lead_in(held_rad: np.ndarray, reference_rad: np.ndarray, n_samples: int, per
     first sample at ``n_samples · period_s`` with its velocity and acceleration there.
 
     A quintic ends with a jerk step at the start (as large as ``60 Δ / T³`` for a lead-in of ``Δ``
-    over ``T``); a degree-7 polynomial matching the jerk too was tried and measured worse in the
-    in-process loop (torso Table I give right 0.64 against 0.12, place right 0.45 against 0.22):
-    the reference's jerk at its first sample, by one-sided differences, is not a good target."""
+    over ``T``); a degree-7 polynomial ending with zero jerk, or with the reference's jerk, measured
+    the same in the in-process loop (torso Table I give centre 0.19-0.21 against 0.22, place left
+    1.29-1.35 against 1.32), so the simpler one stays."""
     if n_samples < 1:
         raise ValueError(f"a lead-in needs at least one sample, got {n_samples}")
     held = np.asarray(held_rad, float)
@@ -47,3 +55,23 @@ def lead_in(held_rad: np.ndarray, reference_rad: np.ndarray, n_samples: int, per
     c3, c4, c5 = np.linalg.solve(system, np.vstack([r[0] - held, v1, a1]))
     s = (np.arange(n_samples) * period_s)[:, None]
     return held[None, :] + c3[None, :] * s**3 + c4[None, :] * s**4 + c5[None, :] * s**5
+
+
+def lead_out(reference_rad: np.ndarray, n_samples: int, period_s: float) -> np.ndarray:
+    """Samples (n_samples, k) [rad] at ``(i + 1) · period_s`` after the reference's last sample of
+    the quintic that leaves it with its velocity and acceleration there (one-sided differences)
+    and comes to rest at ``n_samples · period_s``, at ``p + v T / 2 + a T² / 12``."""
+    if n_samples < 1:
+        raise ValueError(f"a lead-out needs at least one sample, got {n_samples}")
+    r = np.asarray(reference_rad, float)[::-1]
+    v, a = start_derivatives(r, period_s)
+    v = -v  # the reversed reference's start is the end, running backwards
+    p0 = r[0]
+    T = n_samples * period_s
+    end = p0 + v * T / 2 + a * T**2 / 12
+    # p(s) = p0 + v s + a s² / 2 + c3 s³ + c4 s⁴ + c5 s⁵; at s = T: end, at rest
+    system = np.array([[T**3, T**4, T**5], [3 * T**2, 4 * T**3, 5 * T**4], [6 * T, 12 * T**2, 20 * T**3]])
+    rhs = np.vstack([end - p0 - v * T - a * T**2 / 2, -v - a * T, -a])
+    c3, c4, c5 = np.linalg.solve(system, rhs)
+    s = (np.arange(1, n_samples + 1) * period_s)[:, None]
+    return p0 + v * s + a * s**2 / 2 + c3 * s**3 + c4 * s**4 + c5 * s**5
