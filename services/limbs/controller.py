@@ -9,8 +9,9 @@ looks them up. Its states:
 - **accepted** (goal checked, start in the future): a lead-in from the posture at acceptance to
   the plan's first sample, arriving at the start time with the plan's velocity and acceleration
   (:mod:`services.limbs.preroll`);
-- **running**: the plan, sample ``round((now − start) / period)``; after its end, the last sample
-  held and the goal ``succeeded``;
+- **running**: the plan, sample ``round((now − start) / period)``; at its end the goal
+  ``succeeded``, then the lead-out to rest (:func:`~services.limbs.preroll.lead_out`) and the
+  last sample held;
 - a new valid goal **pre-empts** the current one (``cancelled``, naming the new goal); a refused
   goal (:func:`~services.limbs.goals.check_goal`, or a target out of reach) leaves the current one
   running and the posture held;
