@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.limbs.preroll import lead_in, lead_out, start_derivatives
+from services.limbs.preroll import SETTLE_S, lead_in, lead_out, settled_lead_in, start_derivatives
 
 DT = 0.005
 
@@ -45,3 +45,15 @@ def test_the_lead_out_leaves_the_reference_moving_as_it_ends_and_comes_to_rest()
     assert np.abs(v[-1]).max() < 1e-2 and np.abs(after[-1] - after[-2]).max() < 1e-5  # at rest
     with pytest.raises(ValueError, match="at least one sample"):
         lead_out(ref, 0, DT)
+
+
+def test_a_long_lead_in_comes_to_rest_near_the_start_then_joins_the_plan() -> None:
+    ref, held = _reference(), np.array([-0.2, 0.4])
+    settle = round(SETTLE_S / DT)
+    pre = settled_lead_in(held, ref, 250, DT)
+    path = np.vstack([pre, ref])
+    v = np.gradient(path, DT, axis=0)
+    assert np.abs(v[250 - settle]).max() < 1e-2  # the move from the held posture is over
+    assert np.abs(path[250 - settle] - ref[0]).max() < 0.05  # and ended near the plan's first sample
+    np.testing.assert_allclose(v[250], v[253], atol=0.02)  # no velocity step at the start
+    np.testing.assert_allclose(settled_lead_in(held, ref, 2 * settle - 1, DT), lead_in(held, ref, 2 * settle - 1, DT))

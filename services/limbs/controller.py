@@ -37,7 +37,7 @@ from services.limbs.eye_commands import eyes_led, eyes_towards
 from services.limbs.goal_preparation import REACH_TOLERANCE_M, PreparedGoal, prepare_goal
 from services.limbs.goals import CheckedGoal, GoalRefused, check_goal
 from services.limbs.plans import ActionPlan, MotionPlanner
-from services.limbs.preroll import lead_in
+from services.limbs.preroll import settled_lead_in
 from services.limbs.rate_limits import COMMAND_LIMIT_FACTOR, RATE_LIMITS, JointRateLimits, RateLimiter, limit_path
 from services.limbs.servo_lead import lead_compensated, servo_inertia_terms_s2, servo_time_constants_s
 from sim.joints import HOME_POSTURE, LIMB_JOINTS
@@ -218,7 +218,7 @@ class LimbController:
         if self.limb == "eyes" or len(a.reference) < 4:
             a.lead_in, a.lead_in_from_ns = np.repeat(held[None, :], n, axis=0), now_ns
             return
-        path = np.vstack([lead_in(held, a.reference, n, self.period_s), a.reference])
+        path = np.vstack([settled_lead_in(held, a.reference, n, self.period_s), a.reference])
         commands = lead_compensated(
             limit_path(path, self.limits, self.period_s), self.period_s, self.time_constants_s, self.delay_s,
             self.inertia_terms_s2,

@@ -22,6 +22,10 @@ import numpy as np
 
 LEAD_OUT_S = 0.3
 """How long the reference runs on after the plan's end, coming to rest [s]."""
+SETTLE_S = 0.3
+"""The last part of a lead-in, after the move from the held posture has come to rest near the
+plan's first sample: the servo settles (the torso lagged its fast lead-ins by 0.1 s, with the arm
+held out) before the gentle start into the plan's velocity [s]."""
 
 
 def start_derivatives(reference_rad: np.ndarray, period_s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -75,3 +79,19 @@ def lead_out(reference_rad: np.ndarray, n_samples: int, period_s: float) -> np.n
     c3, c4, c5 = np.linalg.solve(system, rhs)
     s = (np.arange(1, n_samples + 1) * period_s)[:, None]
     return p0 + v * s + a * s**2 / 2 + c3 * s**3 + c4 * s**4 + c5 * s**5
+
+
+def settled_lead_in(held_rad: np.ndarray, reference_rad: np.ndarray, n_samples: int, period_s: float) -> np.ndarray:
+    """A lead-in (n_samples, k) [rad] in two parts when there is time: a quintic from ``held_rad``
+    to rest at ``p0 − v0 S / 2 + a0 S² / 12`` (the plan's first sample, velocity and acceleration),
+    then over the last :data:`SETTLE_S` (``S``) the :func:`lead_in` from there into the plan;
+    shorter than twice ``S``: :func:`lead_in` alone."""
+    settle = round(SETTLE_S / period_s)
+    if n_samples < 2 * settle:
+        return lead_in(held_rad, reference_rad, n_samples, period_s)
+    r = np.asarray(reference_rad, float)
+    v0, a0 = start_derivatives(r, period_s)
+    S = settle * period_s
+    waypoint = r[0] - v0 * S / 2 + a0 * S**2 / 12
+    move = lead_in(held_rad, np.repeat(waypoint[None, :], 4, axis=0), n_samples - settle, period_s)
+    return np.vstack([move, lead_in(waypoint, r, settle, period_s)])
