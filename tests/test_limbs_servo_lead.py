@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.limbs.rate_limits import JointRateLimits, RateLimiter
+from services.limbs.rate_limits import RATE_LIMITS, JointRateLimits, RateLimiter, limit_path, within_rate_limits
 from services.limbs.servo_lead import lead_compensated, servo_time_constants_s
 from services.motion.minimum_jerk import minimum_jerk_path
 
@@ -75,3 +75,15 @@ def test_rate_limiter_passes_a_smooth_reference_and_bounds_a_jump() -> None:
 def test_rate_limits_must_be_positive() -> None:
     with pytest.raises(ValueError, match="rate limits must be positive"):
         JointRateLimits(velocity_radps=0.0, acceleration_radps2=1.0)
+
+
+def test_the_quick_rate_limit_check_agrees_with_the_limiter() -> None:
+    t = np.arange(300)[:, None] * 0.005
+    smooth = 0.3 * (1 - np.cos(2 * t)) * np.array([[1.0, -0.5, 0.2]])
+    limits = RATE_LIMITS["torso"]
+    assert within_rate_limits(smooth, limits, 0.005)
+    np.testing.assert_allclose(limit_path(smooth, limits, 0.005), smooth, rtol=0, atol=1e-12)
+    jump = smooth.copy()
+    jump[150:] += 0.2
+    assert not within_rate_limits(jump, limits, 0.005)
+    assert not np.array_equal(limit_path(jump, limits, 0.005), jump)

@@ -38,7 +38,14 @@ from services.limbs.goal_preparation import REACH_TOLERANCE_M, PreparedGoal, pre
 from services.limbs.goals import CheckedGoal, GoalRefused, check_goal
 from services.limbs.plans import ActionPlan, MotionPlanner
 from services.limbs.preroll import settled_lead_in
-from services.limbs.rate_limits import COMMAND_LIMIT_FACTOR, RATE_LIMITS, JointRateLimits, RateLimiter, limit_path
+from services.limbs.rate_limits import (
+    COMMAND_LIMIT_FACTOR,
+    RATE_LIMITS,
+    JointRateLimits,
+    RateLimiter,
+    limit_path,
+    within_rate_limits,
+)
 from services.limbs.servo_lead import lead_compensated, servo_inertia_terms_s2, servo_time_constants_s
 from sim.joints import HOME_POSTURE, LIMB_JOINTS
 
@@ -219,9 +226,10 @@ class LimbController:
             a.lead_in, a.lead_in_from_ns = np.repeat(held[None, :], n, axis=0), now_ns
             return
         path = np.vstack([settled_lead_in(held, a.reference, n, self.period_s), a.reference])
+        if not within_rate_limits(path, self.limits, self.period_s):  # the sample-by-sample limiter is slow
+            path = limit_path(path, self.limits, self.period_s)
         commands = lead_compensated(
-            limit_path(path, self.limits, self.period_s), self.period_s, self.time_constants_s, self.delay_s,
-            self.inertia_terms_s2,
+            path, self.period_s, self.time_constants_s, self.delay_s, self.inertia_terms_s2
         )  # fmt: skip
         a.lead_in, a.commands, a.lead_in_from_ns = commands[:n], commands[n:], now_ns
 

@@ -84,3 +84,15 @@ def limit_path(reference_rad: np.ndarray, limits: JointRateLimits, period_s: flo
     limiter = RateLimiter(limits, period_s)
     limiter.reset(ref[0])
     return np.array([limiter.step(q) for q in ref])
+
+
+def within_rate_limits(path_rad: np.ndarray, limits: JointRateLimits, period_s: float) -> bool:
+    """Whether :func:`limit_path` would pass ``path_rad`` (n, k) [rad] through unchanged: every
+    sample-to-sample velocity within the limit and every change of it (from rest at the first
+    sample) within the acceleration's, checked at once instead of sample by sample."""
+    velocity = np.diff(np.asarray(path_rad, float), axis=0) / period_s
+    change = np.diff(velocity, axis=0, prepend=np.zeros((1, velocity.shape[1])))
+    return bool(
+        np.all(np.abs(velocity) <= limits.velocity_radps)
+        and np.all(np.abs(change) <= limits.acceleration_radps2 * period_s)
+    )
