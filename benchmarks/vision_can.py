@@ -31,6 +31,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import cv2
 import numpy as np
 
+from services.camera.noise_config import CameraNoiseConfig
 from services.vision.textured.detector import CanDetector
 from services.vision.textured.eval_scene import EvaluationRig, seeded_can_views, stage_can_view
 from services.vision.textured.evaluation import ViewRecord, evaluate
@@ -102,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--distractor-views", type=int, default=40, help="views with only the distractors")
     parser.add_argument("--empty-views", type=int, default=40, help="views of the room without cans")
     parser.add_argument("--seed", type=int, default=0, help="seed of the views")
+    parser.add_argument(
+        "--no-noise", action="store_true", help="noise-free renders (default: the camera's noise model on)"
+    )
     parser.add_argument("--model", type=Path, help="a can model .npz (default: build one, 240 views)")
     parser.add_argument("--frames", type=int, default=30, help="frames per speed run")
     parser.add_argument("--repeats", type=int, default=3, help="speed runs; medians are reported")
@@ -114,7 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     else:
         model = load_can_model(args.model)
     detector = CanDetector().fit(model)
-    rig = EvaluationRig(distractors=True)
+    noise = None if args.no_noise else CameraNoiseConfig(seed=args.seed)
+    rig = EvaluationRig(distractors=True, noise=noise)
     t0 = time.perf_counter()
     figures, records = evaluate(
         detector, args.views, args.distractor_views, args.empty_views, args.seed, rig, progress=True
@@ -139,7 +144,8 @@ def main(argv: list[str] | None = None) -> int:
             "model": {"features": len(model.descriptors), "views": model.n_views, "seed": model.seed},
             "seed": args.seed,
             "evaluation_s": round(evaluation_s, 1),
-            "machine_note": "2 shared cores, Mesa software rendering (EGL), noise-free renders, OpenCV on one thread",
+            "noise": None if noise is None else noise.model_dump(),
+            "machine_note": "2 shared cores, Mesa software rendering (EGL), OpenCV on one thread",
         }
     )
     rows = [

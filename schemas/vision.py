@@ -45,6 +45,12 @@ class Detection(Message):
     map_pose: Pose | None = None
     """The same pose in the SLAM map frame (``map``: the odometry frame at start, z up), from the
     camera's pose at this frame's stamp; ``None`` while the camera is not localised."""
+    measured_at: Time | None = None
+    """Stamp of the frame a heavy detector (the can, the forearm: they run at their own pace, on
+    a worker) measured this in, when older than this message's frame: ``pose`` is then that
+    measurement carried to this frame through the camera's map poses (where the object was, seen
+    from where the camera is now), ``map_pose`` the measurement in the map, ``bbox`` shifted with
+    it. ``None``: measured in this very frame."""
 
     @field_validator("covariance")
     @classmethod

@@ -99,7 +99,7 @@ def rig() -> tuple[MemoryBus, Camera, VisionNode, list[Detections], list[Memoris
     objects: list[MemorisedObjects] = []
     bus.subscribe("vision/detections", callback=lambda r: detections.append(r.message))  # type: ignore[arg-type]
     bus.subscribe("vision/objects", callback=lambda r: objects.append(r.message))  # type: ignore[arg-type]
-    node = VisionNode(bus, VisionConfig())
+    node = VisionNode(bus, VisionConfig(detectors="marker"))
     return bus, Camera(bus), node, detections, objects
 
 
@@ -176,15 +176,15 @@ def test_bad_frames_are_skipped_with_a_reason_and_give_no_detection(rig, caplog,
 
 
 def test_unknown_detector_names_the_known_ones() -> None:
-    with pytest.raises(ValueError, match=r"unknown detector\(s\) \['can'\]; known: \['marker'\]"):
-        VisionNode(MemoryBus(), VisionConfig(detectors="marker,can"))
+    with pytest.raises(ValueError, match=r"unknown detector\(s\) \['cann'\]; known: \['can', 'forearm', 'marker'\]"):
+        VisionNode(MemoryBus(), VisionConfig(detectors="marker,cann"))
 
 
 def test_detections_keep_their_covariance_symmetric_and_in_metres() -> None:
     bus = MemoryBus()
     got: list[Detections] = []
     bus.subscribe("vision/detections", callback=lambda r: got.append(r.message))  # type: ignore[arg-type]
-    node = VisionNode(bus, VisionConfig(slam=False))
+    node = VisionNode(bus, VisionConfig(slam=False, detectors="marker"))
     rotation, position = marker_pose(1.2, (0.0, 20.0, 0.0))
     Camera(bus).frame(PERIOD_NS, *render_marker(rotation, position))
     node.step()

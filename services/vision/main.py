@@ -10,16 +10,22 @@ camera frame completed since the last tick, once, in stamp order:
    encoding, depth with NaN or no reading at all, no usable calibration, a part out of order, or
    no odometry at its stamp is skipped with a logged reason and gives no detection;
 2. SLAM (:mod:`.slam.tracker`) updates the camera's pose in ``map``;
-3. the detectors (:mod:`.detectors`, ``--detectors``) run; each detection gets its map pose and
-   goes into the object memory (:mod:`.object_memory`);
-4. it publishes ``vision/detections`` (optical frame, with ``map_pose``), ``vision/camera_pose``
-   (``foxglove.PoseInFrame`` in ``map``), ``vision/objects`` (every memorised object, for the
-   planner) and ``vision/object_poses`` (the same poses as ``foxglove.PosesInFrame``).
+3. the light detectors (:mod:`.detectors`: the markers) run on the frame; the heavy ones (the
+   can, the forearm) each run on a worker thread (:mod:`.detector_worker`) on the newest frame
+   whenever they are free, and their results are collected as they finish (in lockstep: exactly
+   ``--heavy-latency-frames`` frames after submission, so a run is deterministic). Each detection
+   gets its map pose and goes into the object memory (:mod:`.object_memory`) at the stamp of the
+   frame it was measured in;
+4. it publishes ``vision/detections`` (optical frame, with ``map_pose``; a heavy detector's
+   newest result is carried into every frame, :mod:`.carried`, with ``measured_at``),
+   ``vision/camera_pose`` (``foxglove.PoseInFrame`` in ``map``), ``vision/objects`` (every
+   memorised object, for the planner) and ``vision/object_poses`` (the same poses as
+   ``foxglove.PosesInFrame``).
 
 In lockstep the camera's frame for a tick arrives after that tick, so it is processed on the
 next one (one frame, 67 ms, of latency).
 
-    surrogate vision [--detectors marker] [--no-slam]
+    surrogate vision [--detectors marker,can,forearm] [--no-slam] [--heavy-latency-frames 3]
 """
 
 from __future__ import annotations
@@ -40,7 +46,16 @@ from schemas.vision import Detection, Detections, MemorisedObject, MemorisedObje
 from services.bus_api import Bus
 from services.runtime import service_main
 from services.ticks import ticks
-from services.vision.detectors import Detector, build_detectors, detection_covariance
+from services.vision.carried import Measurement, carry
+from services.vision.detector_worker import HeavyJob
+from services.vision.detectors import (
+    DETECTORS,
+    Detector,
+    FrameContext,
+    build_detectors,
+    check_detector_names,
+    detection_covariance,
+)
 from services.vision.frame_inputs import (
     OPTICAL_FRAME,
     CameraOdometry,
@@ -49,11 +64,14 @@ from services.vision.frame_inputs import (
     decode_frame,
     pose_matrix,
 )
+from services.vision.heavy_detectors import HeavyDetectors
 from services.vision.object_memory import ObjectMemory, to_map
 from services.vision.slam import se3
+from sim.textures import HMD_MARKER_ID
 
 log = logging.getLogger("surrogate.vision")
 MAP_FRAME = "map"
+HMD_MARKER = f"marker_{HMD_MARKER_ID}"
 
 
 class VisionConfig(BaseModel):
@@ -62,7 +80,16 @@ class VisionConfig(BaseModel):
     rate_hz: float = Field(default=15.0, gt=0, description="ticks per second of sim time (the camera's rate)")
     participant: str = Field(default="vision", pattern=r"^[a-z0-9_]+$", description="lockstep participant name")
     detectors: str = Field(
-        default="marker", description="comma-separated detector names (services/vision/detectors.py)"
+        default="marker,can,forearm", description="comma-separated detector names (services/vision/detectors.py)"
+    )
+    heavy_latency_frames: int = Field(
+        default=3, ge=1, description="lockstep: a heavy detector's result is taken this many frames after its frame"
+    )
+    carry_s: float = Field(
+        default=1.0, ge=0, description="a heavy detector's last result is reported in later frames for this long [s]"
+    )
+    heavy_nice: int = Field(
+        default=5, ge=0, le=19, description="scheduling niceness added to the heavy detectors' threads"
     )
     slam: bool = Field(
         default=True, description="RGB-D SLAM; --no-slam: the camera pose from odometry and encoders only"
@@ -81,12 +108,25 @@ def wire_pose(matrix: np.ndarray) -> Pose:
 class VisionNode:
     """The service's state; :meth:`step` once per tick."""
 
-    def __init__(self, bus: Bus, cfg: VisionConfig, detectors: list[tuple[str, Detector]] | None = None) -> None:
+    def __init__(
+        self,
+        bus: Bus,
+        cfg: VisionConfig,
+        detectors: list[tuple[str, Detector]] | None = None,
+        heavy_detectors: list[tuple[str, Detector]] | None = None,
+    ) -> None:
         from services.vision.slam.tracker import RgbdSlam
 
         self.cfg = cfg
         names = [n for n in cfg.detectors.split(",") if n]
-        self.detectors = detectors if detectors is not None else build_detectors(names)
+        check_detector_names(names)
+        heavy = [n for n in names if DETECTORS[n].heavy]
+        self.detectors = detectors if detectors is not None else build_detectors([n for n in names if n not in heavy])
+        self.heavy = HeavyDetectors(
+            heavy_detectors if heavy_detectors is not None else build_detectors(heavy),
+            cfg.heavy_latency_frames,
+            cfg.heavy_nice,
+        )
         self.slam = RgbdSlam() if cfg.slam else None
         self.memory = ObjectMemory(drift_m_per_sqrt_s=cfg.memory_drift_m_per_sqrt_s)
         self.matcher = FrameMatcher()
@@ -101,8 +141,9 @@ class VisionNode:
         self.skipped: Counter[str] = Counter()
         self.seconds = 0.0
 
-    def step(self) -> int:
-        """Process every frame completed since the last call; returns how many were processed."""
+    def step(self, lockstep: bool = False) -> int:
+        """Process every frame completed since the last call; returns how many were processed.
+        ``lockstep``: collect the heavy detectors' results at fixed frames (deterministic)."""
         for item in self.odom.drain():
             assert isinstance(item.message, Odometry)
             self.odometry.add_odometry(item.message)
@@ -125,12 +166,12 @@ class VisionNode:
                 self._skip(frame)
                 continue
             started = time.perf_counter()
-            if self.process(frame):
+            if self.process(frame, lockstep):
                 done += 1
             self.seconds += time.perf_counter() - started
         return done
 
-    def process(self, frame: RgbdFrame) -> bool:
+    def process(self, frame: RgbdFrame, lockstep: bool = False) -> bool:
         odom_from_camera = self.odometry.at(frame.stamp_ns)
         if isinstance(odom_from_camera, str):
             self._skip(odom_from_camera)
@@ -140,23 +181,52 @@ class VisionNode:
             map_from_camera, camera_covariance = estimate.map_from_camera, estimate.covariance
         else:
             map_from_camera, camera_covariance = odom_from_camera, np.zeros((6, 6))
+        context = FrameContext()
         detections: list[Detection] = []
         for name, detector in self.detectors:
             try:
-                found = detector(frame.rgb, frame.depth, frame.intrinsics)
+                found = detector(frame.rgb, frame.depth, frame.intrinsics, context)
             except Exception:  # a detector's bug must not stop the others or the service
                 log.exception("detector %s failed on the frame at %.3f s", name, frame.stamp_ns * 1e-9)
                 continue
             for detection in found:
-                camera_from_object = pose_matrix(detection.pose)
-                map_pose, map_covariance = to_map(
-                    map_from_camera, camera_covariance, camera_from_object, detection_covariance(detection)
-                )
-                self.memory.observe(detection.object_id, detection.kind, map_pose, map_covariance, frame.stamp_ns)
-                detections.append(detection.model_copy(update={"map_pose": wire_pose(map_pose)}))
+                measured = self._measure(detection, map_from_camera, camera_covariance, frame.stamp_ns)
+                detections.append(measured.detection)
+        for name, result in self.heavy.collect(self.frames, lockstep):
+            job = result.job
+            self.heavy.latest[name] = [
+                self._measure(d, job.map_from_camera, job.camera_covariance, job.frame.stamp_ns)
+                for d in result.detections
+            ]
+        if self.heavy.workers:
+            context = FrameContext(hmd_marker_in_camera=self._hmd_marker(detections, map_from_camera))
+            self.heavy.submit(HeavyJob(frame, context, map_from_camera, camera_covariance, self.frames))
+        for measurements in self.heavy.latest.values():
+            for m in measurements:
+                if frame.stamp_ns - m.stamp_ns <= self.cfg.carry_s * 1e9:
+                    detections.append(carry(m, map_from_camera, frame.stamp_ns, frame.intrinsics, wire_pose))
         self.publish(frame.stamp_ns, detections, map_from_camera)
         self.frames += 1
         return True
+
+    def _measure(
+        self, detection: Detection, map_from_camera: np.ndarray, camera_covariance: np.ndarray, stamp_ns: int
+    ) -> Measurement:
+        """The detection's map pose, memorised at ``stamp_ns`` (the stamp of its frame)."""
+        map_pose, map_covariance = to_map(
+            map_from_camera, camera_covariance, pose_matrix(detection.pose), detection_covariance(detection)
+        )
+        self.memory.observe(detection.object_id, detection.kind, map_pose, map_covariance, stamp_ns)
+        with_map = detection.model_copy(update={"map_pose": wire_pose(map_pose)})
+        return Measurement(with_map, map_pose, map_covariance, stamp_ns)
+
+    def _hmd_marker(self, detections: list[Detection], map_from_camera: np.ndarray) -> np.ndarray | None:
+        """``T_camera_marker`` of the HMD marker: seen in this frame, else from the memory."""
+        for detection in detections:
+            if detection.object_id == HMD_MARKER:
+                return pose_matrix(detection.pose)
+        remembered = self.memory.get(HMD_MARKER)
+        return None if remembered is None else se3.inverse(map_from_camera) @ remembered.map_from_object
 
     def publish(self, stamp_ns: int, detections: list[Detection], map_from_camera: np.ndarray) -> None:
         pub = self.pub["detections"]
@@ -191,20 +261,30 @@ class VisionNode:
             log.warning("vision frame skipped (%d of this kind): %s", self.skipped[kind], reason)
 
     def close(self) -> None:
+        self.heavy.close()
         for sub in (*self.subs.values(), self.tf, self.odom):
             sub.close()
 
 
 def run(bus: Bus, cfg: VisionConfig, stop: threading.Event) -> None:
     node = VisionNode(bus, cfg)
-    log.info("vision: detectors %s, SLAM %s", [n for n, _ in node.detectors], "on" if node.slam else "off")
+    log.info(
+        "vision: detectors %s, heavy detectors on workers %s, SLAM %s",
+        [n for n, _ in node.detectors],
+        node.heavy.names,
+        "on" if node.slam else "off",
+    )
     try:
-        for _tick in ticks(bus, 1.0 / cfg.rate_hz, stop, participant=cfg.participant):
-            node.step()
+        for tick in ticks(bus, 1.0 / cfg.rate_hz, stop, participant=cfg.participant):
+            node.step(tick.lockstep)
     finally:
         per_frame = 1000 * node.seconds / node.frames if node.frames else 0.0
         log.info(
-            "%d frames processed (%.1f ms each), skipped: %s", node.frames, per_frame, dict(node.skipped) or "none"
+            "%d frames processed (%.1f ms each), heavy detectors: %s, skipped: %s",
+            node.frames,
+            per_frame,
+            node.heavy.summary(),
+            dict(node.skipped) or "none",
         )
         node.close()
 

@@ -55,6 +55,10 @@ class CanDetector:
     - ``max_windows``: how many windows the whole-frame pass proposes (:mod:`.proposals`);
       ``window_can_height_px`` the height [px] the can is enlarged to in a window (at most 3x);
     - ``max_tabletop_candidates``: how many depth candidates (:mod:`.tabletop`) are searched;
+    - ``label_blur_px``: σ [px] of a Gaussian blur of the image the label check sees
+      (against the camera's colour noise; 0: the image as it is; SIFT always sees the image as
+      it is);
+    - ``feature_blur_px``: σ [px] of a Gaussian blur of the image SIFT sees (0: none);
     - ``seed``: of RANSAC and the plane fits (results are deterministic).
     """
 
@@ -71,6 +75,8 @@ class CanDetector:
         max_tabletop_candidates: int = 4,
         min_tabletop_label_score: float = 0.6,
         window_can_height_px: float = 200.0,
+        label_blur_px: float = 0.0,
+        feature_blur_px: float = 0.0,
         seed: int = 0,
     ) -> None:
         self.ratio = ratio
@@ -84,6 +90,8 @@ class CanDetector:
         self.max_tabletop_candidates = max_tabletop_candidates
         self.min_tabletop_label_score = min_tabletop_label_score
         self.window_can_height_px = window_can_height_px
+        self.label_blur_px = label_blur_px
+        self.feature_blur_px = feature_blur_px
         self.seed = seed
 
     def fit(self, model: CanFeatureModel) -> CanDetector:
@@ -118,6 +126,9 @@ class CanDetector:
             return FrameResult.empty(problem, refused=True)
         assert intrinsics is not None
         gray = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+        checked = gray if self.label_blur_px <= 0 else cv2.GaussianBlur(gray, (0, 0), self.label_blur_px)
+        if self.feature_blur_px > 0:
+            gray = cv2.GaussianBlur(gray, (0, 0), self.feature_blur_px)
         if search_box is not None:
             _x, _y, _w, h = search_box
             windows = [(clip_box(search_box, intrinsics.width, intrinsics.height), float(h) / 1.6)]
@@ -125,7 +136,7 @@ class CanDetector:
             windows = self._propose(gray, intrinsics)
         reasons: list[str] = []
         for box, can_height_px in windows:
-            detection, why = self._detect_in_window(gray, depth, intrinsics, box, can_height_px)
+            detection, why = self._detect_in_window(gray, checked, depth, intrinsics, box, can_height_px)
             if detection is not None:
                 return FrameResult((detection,))
             reasons.append(f"window {box}: {why}")
@@ -133,7 +144,7 @@ class CanDetector:
         region = (
             None if search_box is None else clip_box(grow_box(search_box, 0.5), intrinsics.width, intrinsics.height)
         )
-        detection, why = self._detect_on_tabletop(gray, depth, intrinsics, region)
+        detection, why = self._detect_on_tabletop(checked, depth, intrinsics, region)
         if detection is not None:
             return FrameResult((detection,))
         reasons.append(f"tabletop: {why}")
@@ -191,8 +202,9 @@ class CanDetector:
             max_windows=self.max_windows,
         )
 
-    def _detect_in_window(self, gray, depth, intrinsics, box: Box, can_height_px: float):
-        """The best verified detection inside ``box``, or ``(None, why not)``."""
+    def _detect_in_window(self, gray, checked, depth, intrinsics, box: Box, can_height_px: float):
+        """The best verified detection inside ``box`` (features from ``gray``, the label checked on
+        ``checked``), or ``(None, why not)``."""
         x, y, w, h = box
         scale = float(np.clip(self.window_can_height_px / max(can_height_px, 1.0), 1.0, 3.0))
         crop = gray[y : y + h, x : x + w]
@@ -217,7 +229,7 @@ class CanDetector:
             rotation = cv2.Rodrigues(rvec)[0]
             hyp_box = self._outline_box(rotation, tvec.ravel(), intrinsics)
             detection, reason = self._assess(
-                gray, depth, intrinsics, rotation, rvec, tvec, points, pixels, inliers, hyp_box
+                checked, depth, intrinsics, rotation, rvec, tvec, points, pixels, inliers, hyp_box
             )
             if detection is not None and (best is None or detection.confidence > best.confidence):
                 best = detection

@@ -15,6 +15,8 @@ import mujoco
 import numpy as np
 from scipy.optimize import least_squares
 
+from services.camera.noise import apply_camera_noise
+from services.camera.noise_config import CameraNoiseConfig
 from services.sim.camera import HeadCamera, optical_pose
 from services.sim.physics import Simulation
 from sim import layout as L
@@ -39,10 +41,28 @@ class GroundTruth:
         return float(np.linalg.norm(self.position))
 
 
-class EvaluationRig:
-    """The room (planar base; distractor cans if ``distractors``) and its head camera, 640x480."""
+FRAME_PERIOD_NS = 66_666_667
+"""The stamps given to successive noisy frames (15 Hz): each frame draws its own noise."""
 
-    def __init__(self, distractors: bool = False, width: int = 640, height: int = 480, texture_seed: int = 0) -> None:
+
+class EvaluationRig:
+    """The room (planar base; distractor cans if ``distractors``) and its head camera, 640x480.
+
+    ``noise``: the camera's noise model applied to every :meth:`render` (``None``: noise-free
+    renders); frame ``i`` gets the stamp ``i`` x :data:`FRAME_PERIOD_NS`, so the noise depends on
+    the model's seed and the frame's order only. The robot is placed kinematically (still: no blur).
+    """
+
+    def __init__(
+        self,
+        distractors: bool = False,
+        width: int = 640,
+        height: int = 480,
+        texture_seed: int = 0,
+        noise: CameraNoiseConfig | None = None,
+    ) -> None:
+        self.noise = noise
+        self.frames_rendered = 0
         self.sim = Simulation(SceneConfig(base_mode="planar", distractor_cans=distractors, texture_seed=texture_seed))
         self.model, self.data = self.sim.model, self.sim.data
         self.camera = HeadCamera(self.model, width, height)
@@ -126,7 +146,11 @@ class EvaluationRig:
         mujoco.mj_forward(self.model, self.data)
         rgb, depth = self.camera.render(self.data)
         assert depth is not None
-        return rgb, depth
+        stamp_ns = self.frames_rendered * FRAME_PERIOD_NS
+        self.frames_rendered += 1
+        if self.noise is None:
+            return rgb, depth
+        return apply_camera_noise(rgb, depth, self.intrinsics.matrix(), stamp_ns, self.noise)
 
 
 @dataclass(frozen=True)
