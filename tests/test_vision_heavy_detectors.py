@@ -179,10 +179,12 @@ def test_in_real_time_results_are_taken_when_they_are_done(marker_frame) -> None
             threading.Event().wait(0.01)
         camera.frame(4 * PERIOD_NS, *marker_frame)
         node.step(lockstep=False)
+        pending = worker.pending
     finally:
         node.close()
     assert [any(d.object_id == "can" for d in m.detections) for m in got] == [False, False, False, True]
-    assert heavy.calls == 2  # frame 1, then frame 4 once the worker was free
+    assert heavy.contexts[0].stamp_ns == PERIOD_NS  # frames 2 and 3 came while it worked: not queued
+    assert pending is not None and pending.frame.stamp_ns == 4 * PERIOD_NS  # frame 4 once it was free
 
 
 def test_carry_turns_the_measurement_into_the_new_camera_frame() -> None:
@@ -204,9 +206,12 @@ def test_carry_turns_the_measurement_into_the_new_camera_frame() -> None:
     # the box follows the centre's image
     now = expected[:3, 3]
     x, y, w, h = carried.bbox
-    u = k.fx * now[0] / now[2] + k.cx
-    was_u = k.fx * 0.05 + k.cx
-    assert x + w / 2 == pytest.approx(u + (320.0 - was_u) * 1.0 / now[2], rel=1e-6)
+    scale = 1.0 / now[2]  # the depth then over the depth now
+    u, v = k.fx * now[0] / now[2] + k.cx, k.fy * now[1] / now[2] + k.cy
+    was_u, was_v = k.fx * 0.05 + k.cx, k.fy * 0.02 + k.cy
+    assert x + w / 2 == pytest.approx(u + (320.0 - was_u) * scale, rel=1e-6)
+    assert y + h / 2 == pytest.approx(v + (230.0 - was_v) * scale, rel=1e-6)
+    assert (w, h) == pytest.approx((40.0 * scale, 60.0 * scale))
 
 
 def test_a_box_behind_the_camera_is_dropped() -> None:

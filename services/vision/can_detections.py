@@ -43,11 +43,15 @@ def can_detection(can: CanDetection) -> Detection:
 class CanPlugin:
     """``(rgb, depth, intrinsics, context) -> [Detection]``: the can tracked frame to frame
     (searched in a window around its last outline, the whole frame when lost). ``model_path``:
-    the can model (default :data:`services.vision.model_files.DEFAULT_CAN_MODEL`)."""
+    the can model (default :data:`services.vision.model_files.DEFAULT_CAN_MODEL`).
+    ``search_period_s``: without a track, the whole frame (~0.5 s of CPU on this machine) is
+    searched at most once per this much sim time [s]; the frames between give nothing."""
 
-    def __init__(self, model_path: Path | str | None = None) -> None:
+    def __init__(self, model_path: Path | str | None = None, search_period_s: float = 0.5) -> None:
         self.model_path = model_path
+        self.search_period_s = search_period_s
         self.tracker: CanTracker | None = None
+        self.last_search_ns: int | None = None
 
     def _ready(self) -> CanTracker:
         if self.tracker is None:
@@ -60,5 +64,10 @@ class CanPlugin:
     def __call__(
         self, rgb: np.ndarray, depth: np.ndarray, intrinsics: Intrinsics, context: FrameContext
     ) -> list[Detection]:
-        result = self._ready().update(rgb, depth, intrinsics)
+        tracker = self._ready()
+        if tracker.last_ is None:
+            if self.last_search_ns is not None and context.stamp_ns - self.last_search_ns < self.search_period_s * 1e9:
+                return []
+            self.last_search_ns = context.stamp_ns
+        result = tracker.update(rgb, depth, intrinsics)
         return [can_detection(can) for can in result.detections]

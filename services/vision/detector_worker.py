@@ -71,6 +71,9 @@ class DetectorWorker:
         self._stop = False
         self.jobs_done = 0
         self.seconds = 0.0
+        """Wall-clock seconds spent in the detector, over :attr:`jobs_done` jobs."""
+        self.cpu_seconds = 0.0
+        """The worker thread's CPU seconds in the detector."""
         self._thread = threading.Thread(target=self._run, name=f"vision-{name}", daemon=True)
         self._thread.start()
 
@@ -113,7 +116,9 @@ class DetectorWorker:
         with self._lock:
             self._stop = True
             self._lock.notify_all()
-        self._thread.join(timeout=5.0)
+        self._thread.join(timeout=30.0)
+        if self._thread.is_alive():
+            log.warning("detector %s still busy after 30 s at shutdown", self.name)
 
     def _run(self) -> None:
         try:
@@ -128,7 +133,7 @@ class DetectorWorker:
                     return
                 job = self._job
             assert job is not None
-            started = time.perf_counter()
+            started, started_cpu = time.perf_counter(), time.thread_time()
             frame = job.frame
             try:
                 found = self.detector(frame.rgb, frame.depth, frame.intrinsics, job.context)
@@ -139,5 +144,6 @@ class DetectorWorker:
             with self._lock:
                 self.jobs_done += 1
                 self.seconds += result.seconds
+                self.cpu_seconds += time.thread_time() - started_cpu
                 self._job, self._result = None, result
                 self._lock.notify_all()

@@ -36,9 +36,10 @@ class FrameContext:
     """What a detector may use besides the frame: ``hmd_marker_in_camera`` (4, 4), the HMD
     marker's pose ``T_camera_marker`` in this frame's optical frame (ArUco's marker frame), seen
     in this frame or carried from the object memory through the camera's map pose; ``None``
-    when vision has not seen it yet."""
+    when vision has not seen it yet. ``stamp_ns``: the frame's sim-time stamp [ns]."""
 
     hmd_marker_in_camera: np.ndarray | None = None
+    stamp_ns: int = 0
 
 
 class Detector(Protocol):

@@ -42,11 +42,15 @@ def forearm_detection(forearm: ForearmDetection) -> Detection:
 class ForearmPlugin:
     """``(rgb, depth, intrinsics, context) -> [Detection]``: registered on the crop around the user
     when not tracked, tracked with ICP while it is. ``template_path``: the template (default
-    :data:`services.vision.model_files.DEFAULT_FOREARM_TEMPLATE`)."""
+    :data:`services.vision.model_files.DEFAULT_FOREARM_TEMPLATE`). ``register_period_s``:
+    without a track, a registration (~1 s of CPU) is tried at most once per this much sim time
+    [s]; the frames between give nothing."""
 
-    def __init__(self, template_path: Path | str | None = None) -> None:
+    def __init__(self, template_path: Path | str | None = None, register_period_s: float = 1.0) -> None:
         self.template_path = template_path
+        self.register_period_s = register_period_s
         self.tracker: ForearmTracker | None = None
+        self.last_registration_ns: int | None = None
 
     def _ready(self) -> ForearmTracker:
         if self.tracker is None:
@@ -63,5 +67,10 @@ class ForearmPlugin:
         marker = context.hmd_marker_in_camera
         if tracker.previous is None and marker is None:
             return []  # no track and nowhere to look: the user has not been seen
+        if tracker.previous is None:
+            last = self.last_registration_ns
+            if last is not None and context.stamp_ns - last < self.register_period_s * 1e9:
+                return []
+            self.last_registration_ns = context.stamp_ns
         crop = None if marker is None else user_forearm_crop(marker)
         return [forearm_detection(found) for found in tracker.update(depth, intrinsics, crop)]

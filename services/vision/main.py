@@ -181,7 +181,7 @@ class VisionNode:
             map_from_camera, camera_covariance = estimate.map_from_camera, estimate.covariance
         else:
             map_from_camera, camera_covariance = odom_from_camera, np.zeros((6, 6))
-        context = FrameContext()
+        context = FrameContext(stamp_ns=frame.stamp_ns)
         detections: list[Detection] = []
         for name, detector in self.detectors:
             try:
@@ -199,7 +199,8 @@ class VisionNode:
                 for d in result.detections
             ]
         if self.heavy.workers:
-            context = FrameContext(hmd_marker_in_camera=self._hmd_marker(detections, map_from_camera))
+            marker = self._hmd_marker(detections, map_from_camera)
+            context = FrameContext(hmd_marker_in_camera=marker, stamp_ns=frame.stamp_ns)
             self.heavy.submit(HeavyJob(frame, context, map_from_camera, camera_covariance, self.frames))
         for measurements in self.heavy.latest.values():
             for m in measurements:
