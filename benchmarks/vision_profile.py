@@ -120,9 +120,7 @@ def main(argv: list[str] | None = None) -> int:
             for w in node.heavy.workers
         },
         "heavy_cpu_ms": {
-            w.name: round(
-                1000 * (w.cpu_seconds - base_jobs[w.name][2]) / max(w.jobs_done - base_jobs[w.name][0], 1), 1
-            )
+            w.name: round(1000 * (w.cpu_seconds - base_jobs[w.name][2]) / max(w.jobs_done - base_jobs[w.name][0], 1), 1)
             for w in node.heavy.workers
         },
         "heavy_frames": {w.name: w.jobs_done - base_jobs[w.name][0] for w in node.heavy.workers},

@@ -23,7 +23,7 @@ def test_vision_processes_every_camera_frame_and_sees_the_hmd_marker(tmp_path: P
         out_dir=tmp_path,
         services={
             "camera": service("surrogate", "camera"),
-            "vision": service("surrogate", "vision", ready_timeout_s=120.0),
+            "vision": service("surrogate", "vision", "--detectors", "marker", ready_timeout_s=120.0),
             "sim": service(
                 "surrogate",
                 "sim",

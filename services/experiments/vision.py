@@ -8,7 +8,9 @@ with the camera's noise model on.
   and the path driver in lockstep on the harness, recorded, scored from the recording;
 - ``slam_corrupted_odometry.*``: SLAM again on that recording's frames with the odometry made
   3 % long and drifting 0.02 rad/m (:mod:`.vision_odometry_rerun`; the sim's odometry is exact);
-- ``can.*`` and ``forearm.*``: ``{"available": false}`` until those detectors are on main.
+- ``can.*`` and ``forearm.*``: the textured can (look-alike cans beside it) and the forearm on
+  seeded noisy views (:mod:`.vision_learned`); their false detections count in
+  ``false_detections`` with the marker's.
 
 Writes ``vision.json`` (or ``--json``), ``vision_marker_errors.png`` and ``vision_slam.png``;
 exits 1 naming a part that crashed or a figure that missed its target.
@@ -32,15 +34,19 @@ TARGETS = {
     ("marker", "p95_deg"): 1.0,
     ("slam", "drift_pct"): 1.0,
     ("memory", "error_mm"): 30.0,
+    ("can", "median_mm"): 10.0,
+    ("can", "p95_mm"): 10.0,
+    ("forearm", "median_mm"): 20.0,
+    ("forearm", "p95_mm"): 20.0,
 }
-"""Upper bounds from the issue (HMD marker 5 mm and 1°, drift 1 % of the distance, memory 3 cm)."""
-NOT_BUILT = {
-    "can": "the textured-can detector is not on main yet (issue 11, item 3)",
-    "forearm": "the forearm registration is not on main yet (issue 11, item 4)",
-}
+"""Upper bounds from the issue (HMD marker 5 mm and 1°, the can 1 cm, the forearm 2 cm, drift 1 %
+of the distance, memory 3 cm); the can's recall must also reach :data:`CAN_RECALL`."""
+CAN_RECALL = 0.95
 
 
 def add_parser(sub: Any) -> None:
+    from services.experiments.vision_learned import add_arguments as add_learned_arguments
+
     p = sub.add_parser("vision", help="markers, SLAM drift, the object memory, false detections vs ground truth")
     p.add_argument("--json", help="where to write the figures (default OUT/vision.json)")
     p.add_argument("--out", default=str(DEFAULT_DIR), help=f"report directory (default {DEFAULT_DIR})")
@@ -55,6 +61,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--rescore", help="score this recording of the closed loop instead of running one")
     p.add_argument("--no-rerun", action="store_true", help="skip SLAM re-run with a corrupted odometry")
     p.add_argument("--no-plots", action="store_true")
+    add_learned_arguments(p)
     p.set_defaults(func=cmd_vision)
 
 
@@ -70,6 +77,9 @@ def verdict(report: dict[str, Any]) -> list[str]:
             )
         elif value > bound:
             failures.append(f"{part}.{key} = {value} exceeds {bound}")
+    can = report.get("can", {})
+    if isinstance(can, dict) and can.get("recall") is not None and can["recall"] < CAN_RECALL:
+        failures.append(f"can.recall = {can['recall']} below {CAN_RECALL}")
     if report.get("false_detections", 1) != 0:
         failures.append(f"false_detections = {report.get('false_detections')} (expected 0)")
     return failures
@@ -82,7 +92,7 @@ def cmd_vision(args: argparse.Namespace) -> int:
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     json_path = Path(args.json) if args.json else out_dir / "vision.json"
-    report: dict[str, Any] = {name: {"available": False, "reason": why} for name, why in NOT_BUILT.items()}
+    report: dict[str, Any] = {}
     crashed: list[str] = []
     started = time.monotonic()
     print(f"marker: {args.marker_views} seeded views at 0.8-1.3 m, {args.empty_views} without objects ...", flush=True)
@@ -94,8 +104,23 @@ def cmd_vision(args: argparse.Namespace) -> int:
     report["marker"] = summary["marker"]
     report["marker_pnp"] = summary["marker_pnp"]
     report["false_detections"] = summary["false_detections"]
+    report["false_detections_by_part"] = {"marker": summary["false_detections"]}
     report["empty_views"] = summary["empty_views"]
     print(f"  marker part took {time.monotonic() - started:.0f} s: {report['marker']}", flush=True)
+    from services.experiments.vision_learned import can_part, forearm_part
+
+    for part, run in (("can", can_part), ("forearm", forearm_part)):
+        print(f"{part}: seeded views through the noise model ...", flush=True)
+        try:
+            report[part] = run(args)
+        except Exception as exc:  # a part that crashes is named, the others still run
+            crashed.append(f"{part}: {type(exc).__name__}: {exc}")
+            report[part] = {"available": False, "failed": str(exc)}
+        falses = report[part].get("false_detections")
+        if isinstance(falses, int):
+            report["false_detections"] += falses
+            report["false_detections_by_part"][part] = falses
+        print(f"  {part}: { ({k: v for k, v in report[part].items() if k not in ('misses', 'tracking')}) }", flush=True)
     closed = None
     if args.no_closed_loop:
         for part in ("slam", "memory"):

@@ -60,7 +60,7 @@ def build_spec(args: argparse.Namespace, out_dir: Path) -> RunSpec:
         out_dir=out_dir,
         services={
             "camera": service("surrogate", "camera", "--noise-seed", str(args.seed)),
-            "vision": service("surrogate", "vision", ready_timeout_s=120.0),
+            "vision": service("surrogate", "vision", "--detectors", "marker", ready_timeout_s=120.0),
             "base_path": service(
                 "python",
                 "-m",

@@ -1,8 +1,8 @@
 """The textured can as a detector plug-in: :class:`~.textured.tracker.CanTracker` per frame, its
 result as the wire's ``Detection`` (``can``, kind ``object``, detector ``textured``).
 
-The model file is loaded (built if missing, :mod:`.model_files`) on the first frame, so the
-service starts at once and the worker thread pays the cost. The covariance is the detector's:
+The model file is loaded (built if missing, :mod:`.model_files`) by :meth:`CanPlugin.prepare`,
+which the service calls before it reports ready (or on the first frame otherwise). The covariance is the detector's:
 position [m²] and the rotation vector [rad²] in the optical frame, cross terms zero
 (:class:`~.textured.detection.CanDetection`); the box is the can's outline in the image.
 """
@@ -52,6 +52,10 @@ class CanPlugin:
         self.search_period_s = search_period_s
         self.tracker: CanTracker | None = None
         self.last_search_ns: int | None = None
+
+    def prepare(self) -> None:
+        """Load the model (build it if missing) now rather than on the first frame."""
+        self._ready()
 
     def _ready(self) -> CanTracker:
         if self.tracker is None:

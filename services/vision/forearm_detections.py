@@ -5,7 +5,8 @@ The registration runs on the box around the user placed from the HMD marker's po
 (:func:`~.forearm.crop.user_forearm_crop`), which the service passes in the
 :class:`~.detectors.FrameContext` (seen in this frame, or remembered in the map); without it and
 without a track there is nothing to search and the frame gives nothing, quietly. The template is
-loaded (recorded if missing, :mod:`.model_files`) on the first frame.
+loaded (recorded if missing, :mod:`.model_files`) by :meth:`ForearmPlugin.prepare`, which the
+service calls before it reports ready (or on the first frame otherwise).
 """
 
 from __future__ import annotations
@@ -51,6 +52,10 @@ class ForearmPlugin:
         self.register_period_s = register_period_s
         self.tracker: ForearmTracker | None = None
         self.last_registration_ns: int | None = None
+
+    def prepare(self) -> None:
+        """Load the template (record it if missing) now rather than on the first frame."""
+        self._ready()
 
     def _ready(self) -> ForearmTracker:
         if self.tracker is None:

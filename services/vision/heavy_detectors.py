@@ -22,12 +22,17 @@ log = logging.getLogger("surrogate.vision")
 
 
 class HeavyDetectors:
-    """``detectors``: ``(name, detector)`` pairs, each given a worker thread niced by ``nice``."""
+    """``detectors``: ``(name, detector)`` pairs, each given a worker thread niced by ``nice``; a
+    detector with a ``prepare()`` method has it called first (its model files are loaded)."""
 
     def __init__(self, detectors: list[tuple[str, Detector]], latency_frames: int = 3, nice: int = 5) -> None:
         if latency_frames < 1:
             raise ValueError(f"latency_frames must be >= 1, got {latency_frames}")
         self.latency_frames = latency_frames
+        for _name, detector in detectors:
+            prepare = getattr(detector, "prepare", None)
+            if callable(prepare):
+                prepare()  # model files loaded (or built) before the service reports ready
         self.workers = [DetectorWorker(name, detector, nice) for name, detector in detectors]
         self.latest: dict[str, list[Measurement]] = {}
         """Per detector name, the measurements of its newest result (empty: it found nothing)."""

@@ -73,9 +73,9 @@ class CanDetector:
         max_depth_shift_m: float = 0.12,
         max_windows: int = 3,
         max_tabletop_candidates: int = 4,
-        min_tabletop_label_score: float = 0.6,
+        min_tabletop_label_score: float = 0.55,
         window_can_height_px: float = 200.0,
-        label_blur_px: float = 0.0,
+        label_blur_px: float = 1.0,
         feature_blur_px: float = 0.0,
         seed: int = 0,
     ) -> None:
