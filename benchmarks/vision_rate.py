@@ -14,7 +14,11 @@
   ``surrogate camera`` in real time (no lockstep), on the experiment harness, for
   ``--service-seconds`` of sim time: the frames vision published per second of sim time, with
   ``service_frames_fraction`` = vision's frames / the camera's frames (1.0: every camera frame)
-  and ``camera_fps`` (what the camera delivered).
+  and ``camera_fps`` (what the camera delivered); ``measured_fps.<object>``: the frames per
+  second in which each object was measured (not carried: the heavy detectors run at their own
+  pace, :mod:`services.vision.detector_worker`). ``--vision-args`` passes flags to
+  ``surrogate vision`` (default: none, so every detector runs); the robot starts 1.2 m in front of
+  the seated user, facing the HMD marker (as the SLAM closed loop).
 
 Each figure is frames per wall-clock second; ``*_cpu`` is frames per CPU second of this process,
 less sensitive to other work on the shared cores.
@@ -60,12 +64,15 @@ def _slam_frames(count: int) -> tuple[list[object], object]:
         scene.close()
 
 
-def service_rate(sim_seconds: float) -> dict[str, object]:
+def service_rate(sim_seconds: float, vision_args: list[str]) -> dict[str, object]:
     """Sim (real time, planar base), camera and vision on the harness; counts from the recording."""
     import tempfile
 
     from schemas.registry import topic
     from services.experiments.harness import RunContext, RunSpec, read_recording, run_stack, service
+    from services.experiments.vision_closed_loop import START
+
+    x, y, yaw = START
 
     with tempfile.TemporaryDirectory() as tmp:
         spec = RunSpec(
@@ -73,12 +80,18 @@ def service_rate(sim_seconds: float) -> dict[str, object]:
             out_dir=Path(tmp),
             services={
                 "camera": service("surrogate", "camera"),
-                "vision": service("surrogate", "vision", ready_timeout_s=120.0),
+                "vision": service("surrogate", "vision", *vision_args, ready_timeout_s=120.0),
                 "sim": service(
                     "surrogate",
                     "sim",
                     "--base-mode",
                     "planar",
+                    "--robot-x",
+                    str(x),
+                    "--robot-y",
+                    str(y),
+                    "--robot-yaw",
+                    str(yaw),
                     "--rtf",
                     "1",
                     depends_on=("router", "recorder", "camera", "vision"),
@@ -92,10 +105,18 @@ def service_rate(sim_seconds: float) -> dict[str, object]:
 
         outcome = run_stack(spec, done)
         rgb, pose = topic("sim/camera/rgb").name, topic("vision/camera_pose").name
+        detections_key = topic("vision/detections").name
         stamps: dict[str, list[int]] = {rgb: [], pose: []}
-        for item in read_recording(outcome.recording, set(stamps)):
+        measured: dict[str, set[int]] = {}
+        for item in read_recording(outcome.recording, {*stamps, detections_key}):
             stamp = item.message.header.stamp_ns  # type: ignore[attr-defined]
-            if stamp >= 2e9:  # after the start-up
+            if stamp < 2e9:  # the start-up
+                continue
+            if item.topic == detections_key:
+                for d in item.message.detections:  # type: ignore[attr-defined]
+                    at = d.measured_at.to_ns() if d.measured_at is not None else stamp
+                    measured.setdefault(d.object_id, set()).add(at)
+            else:
                 stamps[item.topic].append(stamp)
         seconds = sim_seconds
         camera = len(stamps[rgb])
@@ -105,6 +126,7 @@ def service_rate(sim_seconds: float) -> dict[str, object]:
             "camera_fps": round(camera / seconds, 2),
             "service_frames_fraction": round(vision / camera, 3) if camera else 0.0,
             "service_real_time_factor": round(outcome.real_time_factor, 3),
+            "measured_fps": {name: round(len(at) / seconds, 2) for name, at in sorted(measured.items())},
             "service_sim_seconds": seconds,
         }
 
@@ -127,7 +149,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help=f"figures (default {DEFAULT_JSON})")
     parser.add_argument("--service-seconds", type=float, default=20.0, help="sim seconds of the service run")
     parser.add_argument("--no-service", action="store_true", help="skip service_fps (no stack)")
+    parser.add_argument("--no-pipelines", action="store_true", help="only service_fps (skip the per-pipeline rates)")
+    parser.add_argument("--vision-args", default="", help="flags for surrogate vision, e.g. '--detectors marker'")
     args = parser.parse_args(argv)
+    if args.no_pipelines:
+        only: dict[str, object] = {**service_rate(args.service_seconds, args.vision_args.split()), "targets": TARGETS}
+        only.update(vision_args=args.vision_args, load_average_1min=round(os.getloadavg()[0], 1))
+        print(json.dumps(only, indent=1))
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(only, indent=2) + "\n")
+        print(f"wrote {args.json}")
+        return 0
     cv2.setNumThreads(1)
     rng = np.random.default_rng(args.seed)
     scene = MarkerScene()
@@ -169,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
         runs.setdefault("slam_fps", []).append(len(slam_frames) / (time.perf_counter() - start))
         runs.setdefault("slam_fps_cpu", []).append(len(slam_frames) / (time.process_time() - start_cpu))
     medians = {key: round(statistics.median(values), 1) for key, values in runs.items()}
-    service_figures = {} if args.no_service else service_rate(args.service_seconds)
+    service_figures = {} if args.no_service else service_rate(args.service_seconds, args.vision_args.split())
     figures: dict[str, object] = {
         **medians,
         **service_figures,

@@ -12,3 +12,10 @@ def parse_seeds(text: str) -> list[int]:
             raise ValueError(f"seed list {text!r}: {part!r} is not a seed or a range like 1000-1002")
         seeds += list(range(int(lo), int(hi or lo) + 1))
     return seeds
+
+
+DEVELOPMENT_SEEDS_BELOW = 100
+"""Seeds below this are development seeds: defaults and thresholds are chosen on them (the BCI
+decoders on subjects 0-23, the can detector's on view seed 1 with the camera noise on)."""
+HELD_OUT_SEEDS_FROM = 1000
+"""Seeds from this on are held out: no default was tuned on them; a figure on them is reported once."""

@@ -13,7 +13,7 @@ directly, frame by frame as the service's workers call them).
   (ICP while the arm is raised); views without people, ``forearm.false_detections``.
 
 Seeds below 100 are development seeds (the detectors' defaults were tuned on seed 1 with the
-noise on); seeds from 1000 are held out (:mod:`services.experiments.seeds`).
+noise on); seeds from 1000 are held out (:data:`services.experiments.seeds.HELD_OUT_SEEDS_FROM`).
 """
 
 from __future__ import annotations
