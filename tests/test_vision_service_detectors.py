@@ -88,3 +88,40 @@ def test_the_forearm_is_registered_in_the_box_placed_from_the_hmd_marker() -> No
     assert arm.kind == "body_part" and arm.covariance is not None and arm.bbox
     assert np.linalg.norm(pose_matrix(arm.pose)[:3, 3] - truth[:3, 3]) < 0.02
     assert {"user_forearm", "user_head", "marker_7"} <= {o.object_id for o in objects[-1].objects}
+
+
+def test_a_heavy_detector_in_its_own_process_gives_what_it_gives_in_the_service() -> None:
+    from services.vision.detector_process import ProcessDetectorWorker
+    from services.vision.detector_worker import HeavyJob
+    from services.vision.detectors import FrameContext
+    from services.vision.frame_inputs import RgbdFrame
+    from services.vision.textured.eval_scene import EvaluationRig, seeded_can_views, stage_can_view
+
+    rig = EvaluationRig(noise=CameraNoiseConfig(seed=3))
+    try:
+        stage_can_view(rig, seeded_can_views(1, 3, distance_m=(0.8, 0.8))[0])
+        rgb, depth = rig.render()
+        truth = rig.truth().position
+        k = rig.intrinsics
+    finally:
+        rig.close()
+    worker = ProcessDetectorWorker("can")
+    try:
+        job = HeavyJob(
+            RgbdFrame(PERIOD_NS, rgb, depth, k), FrameContext(stamp_ns=PERIOD_NS), np.eye(4), np.zeros((6, 6)), 0
+        )
+        worker.submit(job)
+        assert worker.busy and worker.pending is job
+        result = worker.wait(300.0)
+        assert result is not None and result.error is None and result.job is job
+        assert not worker.busy
+        (can,) = result.detections
+        assert np.linalg.norm(pose_matrix(can.pose)[:3, 3] - truth) < 0.01
+        worker._process.kill()  # a worker that dies is reported, then started again
+        worker._process.join()
+        worker.submit(job)
+        result = worker.wait(300.0)
+        assert result is not None and len(result.detections) == 1
+    finally:
+        worker.close()
+    assert not worker._process.is_alive()

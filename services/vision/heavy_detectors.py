@@ -1,6 +1,8 @@
 """When the service hands frames to its heavy detectors and takes their results back.
 
-One :class:`~.detector_worker.DetectorWorker` per heavy detector. :meth:`HeavyDetectors.collect`
+One worker per heavy detector: a child process in the service
+(:class:`~.detector_process.ProcessDetectorWorker`), a thread for detectors given as objects
+(:class:`~.detector_worker.DetectorWorker`, tests). :meth:`HeavyDetectors.collect`
 takes the finished results: in real time whatever has finished (:meth:`~.DetectorWorker.poll`);
 in lockstep the result of a frame exactly ``latency_frames`` processed frames after it, waiting
 for it if need be (:meth:`~.DetectorWorker.wait`), so that the same frames give the same
@@ -15,6 +17,7 @@ from __future__ import annotations
 import logging
 
 from services.vision.carried import Measurement
+from services.vision.detector_process import ProcessDetectorWorker
 from services.vision.detector_worker import DetectorWorker, HeavyJob, HeavyResult
 from services.vision.detectors import Detector
 
@@ -22,10 +25,18 @@ log = logging.getLogger("surrogate.vision")
 
 
 class HeavyDetectors:
-    """``detectors``: ``(name, detector)`` pairs, each given a worker thread niced by ``nice``; a
-    detector with a ``prepare()`` method has it called first (its model files are loaded)."""
+    """``detectors``: ``(name, detector)`` pairs, each given a worker thread niced by ``nice`` (a
+    detector with a ``prepare()`` method has it called first: its model files are loaded);
+    ``in_processes``: registry names of detectors each run in a child process
+    (:class:`~.detector_process.ProcessDetectorWorker`, what the service does)."""
 
-    def __init__(self, detectors: list[tuple[str, Detector]], latency_frames: int = 3, nice: int = 5) -> None:
+    def __init__(
+        self,
+        detectors: list[tuple[str, Detector]],
+        latency_frames: int = 3,
+        nice: int = 10,
+        in_processes: list[str] | None = None,
+    ) -> None:
         if latency_frames < 1:
             raise ValueError(f"latency_frames must be >= 1, got {latency_frames}")
         self.latency_frames = latency_frames
@@ -33,7 +44,10 @@ class HeavyDetectors:
             prepare = getattr(detector, "prepare", None)
             if callable(prepare):
                 prepare()  # model files loaded (or built) before the service reports ready
-        self.workers = [DetectorWorker(name, detector, nice) for name, detector in detectors]
+        self.workers: list[DetectorWorker | ProcessDetectorWorker] = [
+            DetectorWorker(name, detector, nice) for name, detector in detectors
+        ]
+        self.workers += [ProcessDetectorWorker(name, nice) for name in in_processes or []]
         self.latest: dict[str, list[Measurement]] = {}
         """Per detector name, the measurements of its newest result (empty: it found nothing)."""
         self.failures = 0

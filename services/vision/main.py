@@ -122,11 +122,9 @@ class VisionNode:
         check_detector_names(names)
         heavy = [n for n in names if DETECTORS[n].heavy]
         self.detectors = detectors if detectors is not None else build_detectors([n for n in names if n not in heavy])
-        self.heavy = HeavyDetectors(
-            heavy_detectors if heavy_detectors is not None else build_detectors(heavy),
-            cfg.heavy_latency_frames,
-            cfg.heavy_nice,
-        )
+        in_threads = heavy_detectors if heavy_detectors is not None else []
+        in_processes = heavy if heavy_detectors is None else []
+        self.heavy = HeavyDetectors(in_threads, cfg.heavy_latency_frames, cfg.heavy_nice, in_processes)
         self.slam = RgbdSlam() if cfg.slam else None
         self.memory = ObjectMemory(drift_m_per_sqrt_s=cfg.memory_drift_m_per_sqrt_s)
         self.matcher = FrameMatcher()
