@@ -1,5 +1,10 @@
 """Heavy detectors off the frame loop: one worker thread per detector, one frame at a time.
 
+The service itself runs its heavy detectors in child processes
+(:mod:`.detector_process`, the same interface; a niced thread that holds the GIL stalls the
+frame loop on a busy machine); this thread worker serves detectors handed in as objects (tests,
+stand-ins) and defines the job and result records both share.
+
 The textured can (tracking ~70 ms a frame, a re-detection ~0.4 s) and the forearm (ICP tracking
 ~70 ms, a registration ~1 s) do not fit the camera's 67 ms period beside SLAM and the markers on
 this machine's cores. So the service hands each heavy detector the newest frame it has processed

@@ -11,7 +11,7 @@ camera frame completed since the last tick, once, in stamp order:
    no odometry at its stamp is skipped with a logged reason and gives no detection;
 2. SLAM (:mod:`.slam.tracker`) updates the camera's pose in ``map``;
 3. the light detectors (:mod:`.detectors`: the markers) run on the frame; the heavy ones (the
-   can, the forearm) each run on a worker thread (:mod:`.detector_worker`) on the newest frame
+   can, the forearm) each run in a child process (:mod:`.detector_process`) on the newest frame
    whenever they are free, and their results are collected as they finish (in lockstep: exactly
    ``--heavy-latency-frames`` frames after submission, so a run is deterministic). Each detection
    gets its map pose and goes into the object memory (:mod:`.object_memory`) at the stamp of the
