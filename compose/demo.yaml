@@ -37,7 +37,8 @@ services:
   vision:
     command: [surrogate, vision]
     depends_on: [router, recorder, sim, camera]
-    ready: {timeout_s: 60}
+    # its can and forearm workers load their model files first (and build them in out/ when missing)
+    ready: {timeout_s: 180}
     restart: {policy: on-failure, backoff_initial_s: 0.5, backoff_max_s: 5, max_restarts: 5}
     only_with: [sim]
   ui:

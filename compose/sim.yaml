@@ -36,5 +36,6 @@ services:
     description: detections, RGB-D SLAM and the object memory from the head camera (vision/*)
     command: [surrogate, vision]
     depends_on: [router, recorder, sim, camera]
-    ready: {timeout_s: 60}
+    # its can and forearm workers load their model files first (and build them in out/ when missing)
+    ready: {timeout_s: 180}
     restart: {policy: on-failure, backoff_initial_s: 0.5, backoff_max_s: 5, max_restarts: 5}

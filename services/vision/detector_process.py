@@ -72,9 +72,13 @@ class ProcessDetectorWorker:
         self.seconds = 0.0
         self.cpu_seconds = 0.0
         self._job: HeavyJob | None = None
-        self._start()
+        self._launch()
 
     def _start(self) -> None:
+        self._launch()
+        self.await_ready()
+
+    def _launch(self) -> None:
         context = multiprocessing.get_context("spawn")
         self._conn, child = context.Pipe()
         self._process = context.Process(
@@ -82,6 +86,14 @@ class ProcessDetectorWorker:
         )
         self._process.start()
         child.close()
+        self._ready = False
+
+    def await_ready(self) -> None:
+        """Block until the child has loaded its detector (several workers start side by side:
+        launch them all, then await each); raises ``RuntimeError`` naming the detector if it
+        exits or takes longer than ``start_timeout_s``."""
+        if self._ready:
+            return
         if not self._conn.poll(self.start_timeout_s):
             self._process.terminate()
             raise RuntimeError(f"detector {self.name}: its worker process did not start in {self.start_timeout_s:g} s")
@@ -91,6 +103,7 @@ class ProcessDetectorWorker:
             raise RuntimeError(
                 f"detector {self.name}: its worker process exited while starting (exit code {self._process.exitcode})"
             ) from None
+        self._ready = True
 
     @property
     def busy(self) -> bool:
@@ -108,6 +121,7 @@ class ProcessDetectorWorker:
                 "detector %s: worker process had exited (code %s); starting it again", self.name, self._process.exitcode
             )
             self._start()
+        self.await_ready()
         self._conn.send((job.frame, job.context))
         self._job = job
 

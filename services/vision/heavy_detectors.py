@@ -47,7 +47,10 @@ class HeavyDetectors:
         self.workers: list[DetectorWorker | ProcessDetectorWorker] = [
             DetectorWorker(name, detector, nice) for name, detector in detectors
         ]
-        self.workers += [ProcessDetectorWorker(name, nice) for name in in_processes or []]
+        processes = [ProcessDetectorWorker(name, nice) for name in in_processes or []]
+        for worker in processes:  # launched side by side, each loading its model files
+            worker.await_ready()
+        self.workers += processes
         self.latest: dict[str, list[Measurement]] = {}
         """Per detector name, the measurements of its newest result (empty: it found nothing)."""
         self.failures = 0
