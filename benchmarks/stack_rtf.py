@@ -30,10 +30,31 @@ from _bus_harness import REPO, RESULTS, table, write_json
 TICKS_PER_S = os.sysconf("SC_CLK_TCK")
 
 
+def _children(pid: int) -> list[int]:
+    out: list[int] = []
+    try:
+        for task in os.listdir(f"/proc/{pid}/task"):
+            with open(f"/proc/{pid}/task/{task}/children") as f:
+                out += [int(c) for c in f.read().split()]
+    except OSError:  # gone meanwhile
+        pass
+    return out
+
+
 def cpu_seconds(pid: int) -> float:
-    with open(f"/proc/{pid}/stat") as f:
-        fields = f.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / TICKS_PER_S  # utime, stime
+    """CPU seconds of ``pid`` and of its live descendants (a service's worker processes, such as
+    vision's heavy detectors, are its cost too)."""
+    total = 0.0
+    for p in [pid, *_children(pid)]:
+        try:
+            with open(f"/proc/{p}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += (int(fields[11]) + int(fields[12])) / TICKS_PER_S  # utime, stime
+        if p != pid:
+            total += sum(cpu_seconds(c) for c in _children(p))
+    return total
 
 
 def main(argv: list[str] | None = None) -> int:
