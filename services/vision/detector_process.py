@@ -12,7 +12,8 @@ times a second at most.
 
 The child is started with ``spawn`` (no copy of the parent's threads, Zenoh sessions or OpenMP
 state), loads the detector's model files before the worker reports ready, and exits when the
-parent closes the pipe (or dies). A child that dies is reported as a failed result and started
+parent closes the pipe, or at once when the service dies (``PR_SET_PDEATHSIG``: no orphan keeps
+a core busy). A child that dies is reported as a failed result and started
 again on the next submission.
 """
 
@@ -22,6 +23,7 @@ import contextlib
 import logging
 import multiprocessing
 import os
+import signal
 import time
 from multiprocessing.connection import Connection
 from typing import Any
@@ -31,7 +33,12 @@ from services.vision.detector_worker import HeavyJob, HeavyResult
 log = logging.getLogger("surrogate.vision")
 
 
-def _serve(name: str, nice: int, conn: Connection) -> None:
+def _serve(name: str, nice: int, conn: Connection, parent_pid: int) -> None:
+    from services.supervisor.orphan_guard import set_parent_death_signal
+
+    set_parent_death_signal(signal.SIGKILL)  # nothing to clean up: die with the service
+    if os.getppid() != parent_pid:  # the service died before the line above
+        return
     with contextlib.suppress(OSError):
         os.nice(nice)
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -57,7 +64,10 @@ def _serve(name: str, nice: int, conn: Connection) -> None:
         except Exception as exc:  # a detector's bug must not stop the worker
             logging.getLogger("surrogate.vision").exception("detector %s failed", name)
             found, error = [], f"{type(exc).__name__}: {exc}"
-        conn.send((found, time.perf_counter() - started, time.process_time() - started_cpu, error))
+        try:
+            conn.send((found, time.perf_counter() - started, time.process_time() - started_cpu, error))
+        except OSError:  # the service has gone
+            return
 
 
 class ProcessDetectorWorker:
@@ -82,7 +92,7 @@ class ProcessDetectorWorker:
         context = multiprocessing.get_context("spawn")
         self._conn, child = context.Pipe()
         self._process = context.Process(
-            target=_serve, args=(self.name, self.nice, child), name=f"vision-{self.name}", daemon=True
+            target=_serve, args=(self.name, self.nice, child, os.getpid()), name=f"vision-{self.name}", daemon=True
         )
         self._process.start()
         child.close()
