@@ -44,20 +44,30 @@ def test_verdict_names_each_missed_target_and_each_missing_part() -> None:
         "marker": {"median_mm": 0.4, "p95_mm": 1.0, "median_deg": 0.3, "p95_deg": 0.7},
         "slam": {"drift_pct": 0.5},
         "memory": {"error_mm": 10.0},
+        "can": {"median_mm": 1.1, "p95_mm": 1.6, "recall": 0.98},
+        "forearm": {"median_mm": 1.3, "p95_mm": 2.6},
         "false_detections": 0,
     }
     assert verdict(good) == []
     bad = dict(good, slam={"drift_pct": 2.5}, memory={"available": False, "reason": "never memorised"})
     bad["false_detections"] = 2
+    bad["can"] = {"median_mm": 1.1, "p95_mm": 12.0, "recall": 0.9}
+    bad["forearm"] = {"available": False, "reason": "skipped (--forearm-views 0)"}
     failures = verdict(bad)
+    assert "can.p95_mm = 12.0 exceeds 10.0" in failures
+    assert "can.recall = 0.9 below 0.95" in failures
+    assert "forearm.median_mm missing (skipped (--forearm-views 0))" in failures
     assert "slam.drift_pct = 2.5 exceeds 1.0" in failures
     assert "memory.error_mm missing (never memorised)" in failures
     assert "false_detections = 2 (expected 0)" in failures
 
 
 def test_experiment_vision_parser_takes_its_options_and_refuses_a_misspelt_one() -> None:
-    args = build_parser().parse_args(["vision", "--marker-views", "5", "--no-closed-loop", "--json", "x.json"])
-    assert args.marker_views == 5 and args.no_closed_loop and args.json == "x.json"
+    args = build_parser().parse_args(
+        ["vision", "--marker-views", "5", "--no-closed-loop", "--json", "x.json", "--can-views", "7"]
+    )
+    assert args.marker_views == 5 and args.no_closed_loop and args.json == "x.json" and args.can_views == 7
+    assert tuple(args.can_distance) == (0.6, 1.2) and args.forearm_views == 80
     assert args.speed_mps == 0.1 and args.turn_radps == 0.15
     with pytest.raises(SystemExit):
         build_parser().parse_args(["vision", "--marker-veiws", "5"])
