@@ -13,6 +13,10 @@ class UiConfig(BaseModel):
     scenario: str = Field(
         default="compose/scenarios/bci_directions.yaml", description="scenario file with the stimuli on offer"
     )
+    planner: bool = Field(
+        default=False,
+        description="offer what planner/state calls for (display, offer) instead of the scenario file's sets",
+    )
     width: int = Field(default=640, gt=0, description="view width without a camera image [px]")
     height: int = Field(default=480, gt=0, description="view height without a camera image [px]")
     view_rate_hz: float = Field(default=15.0, gt=0, le=120, description="rate of ui/view [Hz of sim time]")

@@ -3,9 +3,11 @@
 Publishes ``ui/stimuli`` whenever the offered set changes and once a second, and ``ui/view``
 (JPEG) at ``--view-rate-hz`` of sim time: the latest ``sim/camera/rgb`` image (or a plain
 background when the sim is not running) with each stimulus drawn at its flicker luminance.
-Until the planner and vision exist the stimuli come from ``--scenario`` (YAML); a
-``planner/state`` whose name matches a set in that file switches to it, and an object stimulus
-whose target (or id) ``vision/detections`` reports with an image box is drawn over that box.
+With ``--planner`` the stimuli are what ``planner/state`` calls for (its ``display`` and
+``offer``: :mod:`services.ui.planner_offer`; stop always on offer). Otherwise they come from
+``--scenario`` (YAML, the BCI experiments): a ``planner/state`` whose name matches a set in that
+file switches to it. Either way an object or body-part stimulus whose target (or id)
+``vision/detections`` reports with an image box is drawn over that box.
 
 ``surrogate ui snapshot --out view.png`` writes the current view as PNG (rendered locally from
 the scenario when no ``ui`` service answers).
@@ -34,6 +36,7 @@ from services.ticks import ticks
 from services.ui.compose import encode_jpeg, write_png
 from services.ui.config import UiConfig
 from services.ui.offer import StimulusOffer, empty_menu
+from services.ui.planner_offer import PlannerOffer
 from services.ui.stimulus_file import ScenarioError, load_menu
 from services.ui.view import render
 
@@ -60,7 +63,7 @@ def load_offer(cfg: UiConfig) -> tuple[StimulusOffer, str]:
 
 
 def run(bus: Bus, cfg: UiConfig, stop: threading.Event) -> None:
-    offer, note = load_offer(cfg)
+    offer, note = (PlannerOffer(), "") if cfg.planner else load_offer(cfg)
     lock = threading.Lock()
     changed = threading.Event()
     changed.set()  # publish the first set at once
@@ -69,8 +72,10 @@ def run(bus: Bus, cfg: UiConfig, stop: threading.Event) -> None:
         state = item.message
         assert isinstance(state, PlannerState)
         with lock:
-            if offer.select(state.state):
-                log.info("planner state %s: offering set %d (%s)", state.state, offer.set_id, offer.set_name)
+            switched = offer.apply(state) if isinstance(offer, PlannerOffer) else offer.select(state.state)
+            if switched:
+                log.info("planner state %s: offering set %d (%s): %s", state.state, offer.set_id, offer.set_name,
+                         ", ".join(f"{s.id} {s.frequency_hz:g} Hz" for s in offer.stimuli))  # fmt: skip
                 changed.set()
 
     def on_detections(item: Received[Message]) -> None:
