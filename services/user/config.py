@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from services.user.goal import check_goal
 
 
 class UserConfig(BaseModel):
@@ -20,6 +22,21 @@ class UserConfig(BaseModel):
     publish_rate_hz: float = Field(default=10.0, gt=0, description="rate of user/attention besides changes [Hz]")
     keys: bool = Field(default=False, description="keyboard mode: attend stimuli with keys 1-9, 0 rests")
     exit_when_done: bool = Field(default=False, description="exit once the script is finished")
+    goal: str = Field(
+        default="",
+        description="pursue a goal instead of the script: drink or raise-arm (attends what serves it, steers "
+        "the robot towards itself from ground truth)",
+    )
+    late_rate: float = Field(default=0.0, ge=0, le=1, description="goal mode: share of commands fixated late")
+    late_s: float = Field(default=2.0, ge=0, description="goal mode: how late a late fixation arrives [s]")
+    wrong_rate: float = Field(default=0.0, ge=0, le=1, description="goal mode: share of commands first fixated wrong")
+    wrong_fixation_s: float = Field(default=1.0, ge=0, description="goal mode: how long a wrong fixation lasts [s]")
+    stop_within_m: float = Field(default=1.3, gt=0, description="goal mode: stop the robot this close to oneself [m]")
     start_delay_s: float = Field(
         default=0.0, ge=0, description="sim time to wait after the first stimuli before the script starts [s]"
     )
+
+    @field_validator("goal")
+    @classmethod
+    def _known_goal(cls, value: str) -> str:
+        return check_goal(value) if value else value

@@ -5,6 +5,8 @@ stimulus in the latest ``ui/stimuli``, shifts gaze to it (~0.5 s, seeded jitter)
 decoder's ``bci/intent`` selects it (or gives up), looks away, rests where the script says.
 Publishes what it attends on ``user/attention`` (ground truth for the BCI) on every change and at
 ``--publish-rate-hz``. ``--keys``: a person attends stimuli with keys 1-9 (0 rests, q quits).
+``--goal drink|raise-arm``: no script; the user pursues the goal (:mod:`services.user.goal`,
+:mod:`services.user.goal_loop`), seeing the room through ground truth.
 """
 
 from __future__ import annotations
@@ -219,6 +221,10 @@ def run(bus: Bus, cfg: UserConfig, stop: threading.Event) -> None:
     try:
         if cfg.keys:
             run_keys(stop, clock, offers, publisher)
+        elif cfg.goal:
+            from services.user.goal_loop import run_goal
+
+            run_goal(bus, cfg, stop, offers, publisher)
         else:
             run_script(bus, cfg, stop, offers, publisher)
     finally:
