@@ -31,6 +31,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "ui": ("services.ui.main", "the HMD view and the stimuli on offer (and `ui snapshot`)"),
     "user": ("services.user.main", "the simulated user following a scenario script"),
     "limb": ("services.limbs.main", "one limb controller (eyes, head, torso, arm) at 200 Hz"),
+    "planner": ("services.planner.main", "the task state machine, navigation and interaction (seed 001)"),
+    "walking": ("services.walking.main", "the planner's base velocity, one 0.7 s walking step at a time (--planar)"),
     "experiment": ("services.experiments.main", "run an experiment and write its report"),
 }
 

@@ -1,0 +1,1 @@
+"""The walking controller: the planner's velocity request executed step by step."""
