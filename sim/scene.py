@@ -35,6 +35,11 @@ class SceneConfig(BaseModel):
     robot_x: float = L.ROBOT_START.x
     robot_y: float = L.ROBOT_START.y
     robot_yaw: float = L.ROBOT_START.yaw
+    user_x: float = L.USER_SEAT.x
+    user_y: float = L.USER_SEAT.y
+    user_yaw: float = L.USER_SEAT.yaw
+    """Where the seated user's chair stands and which way the user faces [m, rad] (seeded per run
+    by the drink and raise-arm experiments)."""
     timestep_s: float = Field(default=0.0025, ge=0.001, le=0.005, description="physics step [s]")
     camera_fovy_deg: float = Field(default=45.0, gt=10, lt=120)
     texture_seed: int = 0
@@ -70,7 +75,7 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
     add_eyes(spec, cfg.camera_fovy_deg)
     add_hands(spec)
     add_servos(spec)
-    add_world(spec, cfg.texture_seed)
+    add_world(spec, cfg.texture_seed, L.Stance(cfg.user_x, cfg.user_y, cfg.user_yaw))
     if cfg.distractor_cans:
         add_distractor_cans(spec, cfg.texture_seed)
     add_grasp_welds(spec)

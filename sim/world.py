@@ -187,7 +187,7 @@ def look_at_quat(eye: np.ndarray, target: np.ndarray) -> list[float]:
     return list(quat)
 
 
-def add_world(spec: mujoco.MjSpec, seed: int) -> None:
+def add_world(spec: mujoco.MjSpec, seed: int, user_seat: L.Stance = L.USER_SEAT) -> None:
     """Everything but the robot."""
     add_room(spec, seed)
     desk = add_texture_material(
@@ -225,7 +225,7 @@ def add_world(spec: mujoco.MjSpec, seed: int) -> None:
         )
         for i, rgb in enumerate([(40, 120, 70), (170, 60, 50), (200, 170, 60), (70, 90, 170)])
     ]
-    add_user(spec, L.USER_SEAT, looks[0], marker)
+    add_user(spec, user_seat, looks[0], marker)
     for look, name in zip(looks[1:], L.PARTNER_BEARINGS_RAD, strict=True):
         add_partner(spec, name, L.partner_seat(name), look)
     add_lights_and_overview(spec)

@@ -16,6 +16,9 @@ class SimConfig(BaseModel):
     robot_x: float = Field(default=L.ROBOT_START.x, description="start position x [m] (world)")
     robot_y: float = Field(default=L.ROBOT_START.y, description="start position y [m] (world)")
     robot_yaw: float = Field(default=L.ROBOT_START.yaw, description="start heading [rad] (world)")
+    user_x: float = Field(default=L.USER_SEAT.x, description="the seated user's chair x [m] (world)")
+    user_y: float = Field(default=L.USER_SEAT.y, description="the seated user's chair y [m] (world)")
+    user_yaw: float = Field(default=L.USER_SEAT.yaw, description="the way the seated user faces [rad] (world)")
     timestep_s: float = Field(default=0.0025, ge=0.001, le=0.005, description="physics step [s]")
     state_rate_hz: float = Field(
         default=200.0, gt=0, description="joint states, wrist wrenches and sim/clock (one tick each) [Hz]"

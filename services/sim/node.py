@@ -76,6 +76,9 @@ class SimNode:
             robot_x=cfg.robot_x,
             robot_y=cfg.robot_y,
             robot_yaw=cfg.robot_yaw,
+            user_x=cfg.user_x,
+            user_y=cfg.user_y,
+            user_yaw=cfg.user_yaw,
             timestep_s=cfg.timestep_s,
         )
         self.sim = Simulation(self.scene)
