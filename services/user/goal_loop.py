@@ -18,6 +18,7 @@ from schemas.foxglove import PoseInFrame
 from services.bus_api import Bus
 from services.subscription import Received
 from services.ticks import ticks
+from services.user.behaviour import Gaze
 from services.user.config import UserConfig
 from services.user.gaze import GazeShift
 from services.user.goal import GoalParams, GoalUser, RoomView
@@ -77,9 +78,19 @@ def run_goal(
     head_sub = bus.subscribe("truth/{entity}", "user_head")
     log.info("pursuing the goal %r (late %.0f %%, wrong %.0f %% of commands)", cfg.goal,
              100 * cfg.late_rate, 100 * cfg.wrong_rate)  # fmt: skip
+    start_s: float | None = None
     try:
         for tick in ticks(bus, TICK_S, stop, participant="user"):
             now_s = tick.stamp_ns * 1e-9
+            offer = offers.get()
+            if start_s is None and offer is not None:
+                start_s = now_s + cfg.start_delay_s  # rest first: the decoder calibrates on rest
+                log.info("goal %r from t = %.2f s", cfg.goal, start_s)
+            if start_s is None or now_s < start_s:
+                publisher.offer(Gaze(offer.set_id if offer else 0, None, "rest"), tick.stamp_ns)
+                with lock:
+                    intents.clear()
+                continue
             with lock:
                 pending, intents[:] = list(intents), []
             for intent in pending:
@@ -89,7 +100,7 @@ def run_goal(
                 robot.message if robot is not None else None,  # type: ignore[arg-type]
                 head.message if head is not None else None,  # type: ignore[arg-type]
             )
-            publisher.offer(user.update(now_s, offers.get(), view), tick.stamp_ns)
+            publisher.offer(user.update(now_s, offer, view), tick.stamp_ns)
     finally:
         for sub in (intent_sub, robot_sub, head_sub):
             sub.close()
