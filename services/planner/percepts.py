@@ -24,10 +24,15 @@ from schemas.foxglove import FrameTransforms
 from schemas.planner import MotionStatus
 from schemas.robot import GraspState, Odometry, Wrench
 from schemas.vision import Detections, MemorisedObjects
+from services.motion.workspace_map import ICUB_CHEST_IN_BASE_M
 from services.planner.geometry import Pose2D
 
 CAMERA_FRAME = "head_camera_optical"
 BASE_FRAME = "base"
+HAND_FRAME = "r_hand"
+"""The right hand's URDF frame; the wrist F/T site (the arm controller's goal point) is its origin."""
+PALM_FRAME = "r_palm"
+"""In front of the right palm, where a held can's axis lies."""
 
 
 def pose_matrix(pose: Pose) -> np.ndarray:
@@ -51,6 +56,12 @@ def planar(matrix: np.ndarray, facing_axis: int = 0) -> Pose2D:
     (0: x, 2: z, e.g. the HMD marker's z is the user's forward) projected on the floor."""
     axis = matrix[:3, facing_axis]
     return Pose2D(float(matrix[0, 3]), float(matrix[1, 3]), math.atan2(float(axis[1]), float(axis[0])))
+
+
+def base_to_chest(point_in_base_m: np.ndarray) -> np.ndarray:
+    """A base-frame point (3,) [m] in the chest frame at rest (x forward, y left, z up), the frame of
+    the arm's wrist goals: the chest origin sits at a fixed offset from the base."""
+    return np.asarray(point_in_base_m, float) - ICUB_CHEST_IN_BASE_M
 
 
 @dataclass(frozen=True)
@@ -78,6 +89,8 @@ class Percepts:
     in_view: set[str] = field(default_factory=set)
     sightings: dict[str, Sighting] = field(default_factory=dict)
     base_T_camera: np.ndarray | None = None
+    base_T_hand: np.ndarray | None = None
+    base_T_palm: np.ndarray | None = None
     wrench_n: dict[str, float] = field(default_factory=dict)
     """‖ᴴF_H‖ [N] of each hand's wrist sensor (the hand's own weight removed by the sim)."""
     holding: dict[str, str] = field(default_factory=dict)
@@ -99,8 +112,15 @@ class Percepts:
 
     def on_transforms(self, msg: FrameTransforms) -> None:
         for t in msg.transforms:
-            if t.parent_frame_id == BASE_FRAME and t.child_frame_id == CAMERA_FRAME:
-                self.base_T_camera = pose_matrix(Pose(position=t.translation, orientation=t.rotation))
+            if t.parent_frame_id != BASE_FRAME:
+                continue
+            matrix = pose_matrix(Pose(position=t.translation, orientation=t.rotation))
+            if t.child_frame_id == CAMERA_FRAME:
+                self.base_T_camera = matrix
+            elif t.child_frame_id == HAND_FRAME:
+                self.base_T_hand = matrix
+            elif t.child_frame_id == PALM_FRAME:
+                self.base_T_palm = matrix
 
     def on_wrench(self, msg: Wrench) -> None:
         f = msg.force
@@ -131,6 +151,16 @@ class Percepts:
         local = np.zeros(3) if offset_in_object_m is None else np.asarray(offset_in_object_m, float)
         point = s.camera_T_object @ np.append(local, 1.0)
         return (self.base_T_camera @ point)[:3]
+
+    def hand_point_in_chest(self) -> np.ndarray | None:
+        """Where the wrist is now, in the chest frame at rest (3,) [m] (the arm goal's frame)."""
+        return None if self.base_T_hand is None else base_to_chest(self.base_T_hand[:3, 3])
+
+    def palm_from_wrist(self) -> np.ndarray:
+        """The palm point minus the wrist (3,) [m] in base, as the hand is oriented now (0 if unknown)."""
+        if self.base_T_hand is None or self.base_T_palm is None:
+            return np.zeros(3)
+        return self.base_T_palm[:3, 3] - self.base_T_hand[:3, 3]
 
     def status(self, goal_id: str, limb: str) -> MotionStatus | None:
         return self.statuses.get(f"{goal_id}:{limb}")

@@ -1,0 +1,137 @@
+"""``surrogate planner --task drink``: the task state machine of seed 001 on the bus.
+
+Reads ``bci/intent`` (the user's selections), ``vision/detections`` and ``vision/objects`` (what
+vision sees now, and its map memory), ``sim/odom`` (the planar base's pose), ``sim/tf`` (the
+encoders: camera and hand in the base), ``sim/wrench/right``, ``sim/grasp/right`` and
+``motion/status/right_arm``; never ``truth/**`` (its bus role is ``service``, which may not).
+Every ``--period-s`` of sim time (a lockstep participant, ``planner``) it runs one
+:class:`~services.planner.node.PlannerNode` tick and publishes ``planner/state`` (on change and
+once a second: state, display, offer, reason), ``planner/base_velocity`` (every tick; the walking
+controller applies it at the end of the step), ``motion/goal/right_arm`` and ``cmd/grasp``.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+import threading
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from schemas.base import Pose, Vector3
+from schemas.bci import Intent
+from schemas.foxglove import FrameTransforms
+from schemas.planner import MotionGoal, MotionStatus, PlannerState
+from schemas.robot import BaseVelocity, GraspCommand, GraspState, Odometry, Wrench
+from schemas.vision import Detections, MemorisedObjects
+from services.bus_api import Bus
+from services.planner.arm_sequences import ArmParams
+from services.planner.executor import Executor
+from services.planner.node import PlannerNode, TickOutput
+from services.planner.targeted import TargetedParams
+from services.planner.task_machine import TaskMachine
+from services.runtime import service_main
+from services.ticks import ticks
+
+log = logging.getLogger("surrogate.planner")
+ARM_GROUP = "right_arm"
+HAND = "right"
+
+
+class PlannerConfig(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    task: Literal["drink", "raise_arm"] = Field(default="drink", description="drink or raise_arm (seed 001, V)")
+    period_s: float = Field(default=0.1, gt=0, le=0.7, description="control period [s of sim time]")
+    comfort_radius_m: float = Field(default=TargetedParams().comfort_radius_m, gt=0, description="R of Γ [m]")
+    desired_distance_m: float = Field(
+        default=TargetedParams().desired_distance_m, gt=0, description="distance of M* from the body part [m]"
+    )
+    selection_timeout_s: float = Field(default=90.0, gt=0, description="no selection this long: bci_timeout [s]")
+    touch_force_n: float = Field(default=ArmParams().touch_force_n, gt=0, description="τF of eq. (10) [N]")
+    state_period_s: float = Field(default=1.0, gt=0, description="republish planner/state this often [s]")
+
+
+def run(bus: Bus, cfg: PlannerConfig, stop: threading.Event) -> None:
+    targeted = TargetedParams(comfort_radius_m=cfg.comfort_radius_m, desired_distance_m=cfg.desired_distance_m)
+    machine = TaskMachine(cfg.task, selection_timeout_s=cfg.selection_timeout_s)
+    node = PlannerNode(machine, Executor(targeted, ArmParams(touch_force_n=cfg.touch_force_n)))
+    p = node.percepts
+    subs = {
+        "intent": bus.subscribe("bci/intent"),
+        "detections": bus.subscribe("vision/detections"),
+        "objects": bus.subscribe("vision/objects"),
+        "odom": bus.subscribe("sim/odom"),
+        "tf": bus.subscribe("sim/tf"),
+        "wrench": bus.subscribe("sim/wrench/{hand}", HAND),
+        "grasp": bus.subscribe("sim/grasp/{hand}", HAND),
+        "status": bus.subscribe("motion/status/{limb}", ARM_GROUP),
+    }
+    state_pub, velocity_pub = bus.publisher("planner/state"), bus.publisher("planner/base_velocity")
+    goal_pub, grasp_pub = bus.publisher("motion/goal/{limb}", ARM_GROUP), bus.publisher("cmd/grasp")
+    next_state_ns = 0
+    log.info("planner for %s: Γ R = %.2f m, M* at %.2f m", cfg.task, cfg.comfort_radius_m, cfg.desired_distance_m)
+    try:
+        for tick in ticks(bus, cfg.period_s, stop, participant="planner"):
+            for item in subs["intent"].drain():
+                assert isinstance(item.message, Intent)
+                node.intents.append(item.message)
+            for item in subs["status"].drain():
+                assert isinstance(item.message, MotionStatus)
+                p.on_status(item.message)
+            _feed_latest(subs, node)
+            out = node.tick(tick.stamp_ns)
+            _publish(out, tick.stamp_ns, state_pub, velocity_pub, goal_pub, grasp_pub, force_state=tick.stamp_ns >= next_state_ns)
+            if out.state_changed or tick.stamp_ns >= next_state_ns:
+                next_state_ns = tick.stamp_ns + int(cfg.state_period_s * 1e9)
+    finally:
+        for sub in subs.values():
+            sub.close()
+
+
+def _feed_latest(subs: dict, node: PlannerNode) -> None:  # type: ignore[type-arg]
+    p = node.percepts
+    for item in subs["detections"].drain():
+        assert isinstance(item.message, Detections)
+        p.on_detections(item.message)
+    for name, handler, model in (
+        ("objects", p.on_objects, MemorisedObjects),
+        ("odom", p.on_odometry, Odometry),
+        ("tf", p.on_transforms, FrameTransforms),
+        ("wrench", p.on_wrench, Wrench),
+        ("grasp", p.on_grasp, GraspState),
+    ):
+        latest = subs[name].latest()
+        if latest is not None:
+            assert isinstance(latest.message, model)
+            handler(latest.message)  # type: ignore[operator]
+
+
+def _publish(out: TickOutput, now_ns: int, state_pub, velocity_pub, goal_pub, grasp_pub, force_state: bool) -> None:  # type: ignore[no-untyped-def]
+    t = out.transition
+    if out.state_changed or force_state:
+        if out.state_changed:
+            log.info("state %s (%s: %s) %s%s", t.state, t.display, ", ".join(t.offer), t.detail,
+                     f" reason {t.reason}" if t.reason else "")  # fmt: skip
+        fields = t.planner_state_fields()
+        state_pub.publish(PlannerState(header=state_pub.header(now_ns, "map"), phase=out.phase, **fields))  # type: ignore[arg-type]
+    if out.velocity is not None:
+        velocity_pub.publish(BaseVelocity(header=velocity_pub.header(now_ns, "base"),
+                                          linear_mps=out.velocity.v_mps, angular_radps=out.velocity.w_rps))  # fmt: skip
+    for goal in out.arm_goals:
+        x, y, z = goal.wrist_in_chest_m
+        log.info("arm goal %s: wrist to (%.3f, %.3f, %.3f) m chest in %.1f s", goal.goal_id, x, y, z, goal.duration_s)
+        goal_pub.publish(MotionGoal(header=goal_pub.header(now_ns, "chest"), goal_id=goal.goal_id, limb=ARM_GROUP,
+                                    style="minimum_jerk", action="give", duration_s=goal.duration_s,
+                                    pose=Pose(position=Vector3(x=x, y=y, z=z))))  # fmt: skip
+    for action in out.grasps:
+        grasp_pub.publish(GraspCommand(header=grasp_pub.header(now_ns, "base"), hand=HAND, action=action))  # type: ignore[arg-type]
+
+
+def main(argv: list[str] | None = None) -> int:
+    return service_main("planner", PlannerConfig, run, argv, description=__doc__)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
