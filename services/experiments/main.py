@@ -7,6 +7,8 @@ Sub-commands:
   by default ``--online-decoder tdca+fbcca`` on subject seeds 1000-1005 (``--online-seeds``),
   pooled. Writes ``bci.json``, ``bci_accuracy.png``, ``bci_itr.png`` and ``bci_online.png``.
 
+- ``drink``, ``raise-arm``: seed 001's two experiments end to end (:mod:`services.experiments.assist_run`).
+
 - ``vision``: markers, SLAM drift, the object memory and false detections against ground truth
   (:mod:`services.experiments.vision`).
 
@@ -209,6 +211,10 @@ def main(argv: list[str] | None = None) -> int:
         from services.experiments.placing_giving import main as placing_giving
 
         return placing_giving(argv[1:])
+    if argv and argv[0] in ("drink", "raise-arm"):  # their own parsers: services/experiments/assist_run.py
+        from services.experiments.assist_run import main as assist
+
+        return assist(argv[0], argv[1:])
     args = build_parser().parse_args(argv)
     return int(args.func(args))
 

@@ -82,7 +82,15 @@ def run(bus: Bus, cfg: PlannerConfig, stop: threading.Event) -> None:
                 p.on_status(item.message)
             _feed_latest(subs, node)
             out = node.tick(tick.stamp_ns)
-            _publish(out, tick.stamp_ns, state_pub, velocity_pub, goal_pub, grasp_pub, force_state=tick.stamp_ns >= next_state_ns)
+            _publish(
+                out,
+                tick.stamp_ns,
+                state_pub,
+                velocity_pub,
+                goal_pub,
+                grasp_pub,
+                force_state=tick.stamp_ns >= next_state_ns,
+            )
             if out.state_changed or tick.stamp_ns >= next_state_ns:
                 next_state_ns = tick.stamp_ns + int(cfg.state_period_s * 1e9)
     finally:
@@ -105,7 +113,7 @@ def _feed_latest(subs: dict, node: PlannerNode) -> None:  # type: ignore[type-ar
         latest = subs[name].latest()
         if latest is not None:
             assert isinstance(latest.message, model)
-            handler(latest.message)  # type: ignore[operator]
+            handler(latest.message)  # type: ignore[arg-type]
 
 
 def _publish(out: TickOutput, now_ns: int, state_pub, velocity_pub, goal_pub, grasp_pub, force_state: bool) -> None:  # type: ignore[no-untyped-def]
@@ -122,7 +130,7 @@ def _publish(out: TickOutput, now_ns: int, state_pub, velocity_pub, goal_pub, gr
     for goal in out.arm_goals:
         x, y, z = goal.wrist_in_chest_m
         log.info("arm goal %s: wrist to (%.3f, %.3f, %.3f) m chest in %.1f s", goal.goal_id, x, y, z, goal.duration_s)
-        goal_pub.publish(MotionGoal(header=goal_pub.header(now_ns, "chest"), goal_id=goal.goal_id, limb=ARM_GROUP,
+        goal_pub.publish(MotionGoal(header=goal_pub.header(now_ns, "chest"), goal_id=goal.goal_id, limb="right_arm",
                                     style="minimum_jerk", action="give", duration_s=goal.duration_s,
                                     pose=Pose(position=Vector3(x=x, y=y, z=z))))  # fmt: skip
     for action in out.grasps:

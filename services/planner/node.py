@@ -75,7 +75,9 @@ class PlannerNode:
             transitions.append(self.machine.on_intent(intent.target))
         self.intents = []
         state = self.machine.state
-        if state == "directional_navigation" and self.percepts.seen_within(MARKER_TARGET, now_ns, self.marker_max_age_s):
+        if state == "directional_navigation" and self.percepts.seen_within(
+            MARKER_TARGET, now_ns, self.marker_max_age_s
+        ):
             transitions.append(self.machine.on_marker_seen())
         watched = self.machine.target if state in NEEDS_DETECTION else ""
         if watched and not self.percepts.seen_within(watched, now_ns, self.detection_lost_after_s):
@@ -99,7 +101,9 @@ class PlannerNode:
         for t in list(transitions):
             if t.action.kind == "none":
                 continue
-            log.info("state %s: %s %s", t.state, t.action.kind, t.action.direction or t.action.target or t.action.reason)
+            log.info(
+                "state %s: %s %s", t.state, t.action.kind, t.action.direction or t.action.target or t.action.reason
+            )
             for event in self.executor.start(t.action, now_s, self.percepts):
                 follow = self._on_event(event)
                 transitions.append(follow)

@@ -1,0 +1,15 @@
+"""``surrogate experiment drink``: serve the user a drink (seed 001, V, Fig. 4), see :mod:`.assist_run`."""
+
+from __future__ import annotations
+
+import sys
+
+from services.experiments.assist_run import main as run_experiment
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_experiment("drink", argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
