@@ -15,9 +15,8 @@ from __future__ import annotations
 import logging
 import sys
 import threading
-from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from schemas.base import Pose, Vector3
 from schemas.bci import Intent
@@ -42,7 +41,7 @@ HAND = "right"
 class PlannerConfig(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    task: Literal["drink", "raise_arm"] = Field(default="drink", description="drink or raise_arm (seed 001, V)")
+    task: str = Field(default="drink", description="drink or raise_arm (seed 001, V)")
     period_s: float = Field(default=0.1, gt=0, le=0.7, description="control period [s of sim time]")
     comfort_radius_m: float = Field(default=TargetedParams().comfort_radius_m, gt=0, description="R of Γ [m]")
     desired_distance_m: float = Field(
@@ -52,10 +51,17 @@ class PlannerConfig(BaseModel):
     touch_force_n: float = Field(default=ArmParams().touch_force_n, gt=0, description="τF of eq. (10) [N]")
     state_period_s: float = Field(default=1.0, gt=0, description="republish planner/state this often [s]")
 
+    @field_validator("task")
+    @classmethod
+    def _known_task(cls, value: str) -> str:
+        if value not in ("drink", "raise_arm"):
+            raise ValueError(f"task {value!r}: choose 'drink' or 'raise_arm'")
+        return value
+
 
 def run(bus: Bus, cfg: PlannerConfig, stop: threading.Event) -> None:
     targeted = TargetedParams(comfort_radius_m=cfg.comfort_radius_m, desired_distance_m=cfg.desired_distance_m)
-    machine = TaskMachine(cfg.task, selection_timeout_s=cfg.selection_timeout_s)
+    machine = TaskMachine(cfg.task, selection_timeout_s=cfg.selection_timeout_s)  # type: ignore[arg-type]
     node = PlannerNode(machine, Executor(targeted, ArmParams(touch_force_n=cfg.touch_force_n)))
     p = node.percepts
     subs = {

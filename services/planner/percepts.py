@@ -134,9 +134,16 @@ class Percepts:
 
     # -- questions --------------------------------------------------------------------------------
     def target(self, object_id: str) -> Pose2D | None:
-        """A memorised object's planar pose in ``map`` (facing where it faces), if vision has one."""
+        """A memorised object's planar pose in ``map`` (facing where it faces), if vision has one. A
+        body part faces where the user faces: the head's (the HMD marker's) heading when known."""
         matrix = self.objects.get(object_id)
-        return None if matrix is None else planar(matrix, FACING_AXIS.get(object_id, 0))
+        if matrix is None:
+            return None
+        pose = planar(matrix, FACING_AXIS.get(object_id, 0))
+        head = self.objects.get("user_head")
+        if object_id.startswith("user_") and head is not None:
+            pose = Pose2D(pose.x, pose.y, planar(head, FACING_AXIS["user_head"]).theta)
+        return pose
 
     def seen_within(self, object_id: str, now_ns: int, max_age_s: float) -> bool:
         s = self.sightings.get(object_id)

@@ -1,0 +1,129 @@
+"""The planner's tick without the bus: selections, vision and controller reports in; state, base
+velocity, arm goals out; stop halts the base in every state; failures say why."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from planner_unicycle import advance
+
+from schemas.base import Header
+from schemas.bci import Intent
+from services.planner.commands import STOP
+from services.planner.executor import Executor
+from services.planner.geometry import Pose2D
+from services.planner.node import PlannerNode
+from services.planner.percepts import Sighting
+from services.planner.step_gate import StepGate
+from services.planner.task_machine import TaskMachine
+
+USER = Pose2D(2.0, 1.0, -math.pi / 2)  # the user's head, facing -y
+
+
+def intent(target: str, kind: str = "direction") -> Intent:
+    return Intent(header=Header(stamp_ns=0), set_id=1, stimulus_id=target, frequency_hz=6.0, kind=kind,  # type: ignore[arg-type]
+                  target=target, confidence=1.0)  # fmt: skip
+
+
+def head_matrix(pose: Pose2D, z: float = 1.15) -> np.ndarray:
+    """A head frame whose z axis (the HMD marker's) faces ``pose.theta``."""
+    m = np.eye(4)
+    forward = np.array([math.cos(pose.theta), math.sin(pose.theta), 0.0])
+    up = np.array([0.0, 0.0, 1.0])
+    m[:3, 0], m[:3, 1], m[:3, 2] = np.cross(up, forward), up, forward
+    m[:3, 3] = [pose.x, pose.y, z]
+    return m
+
+
+def node(task: str = "raise_arm") -> PlannerNode:
+    n = PlannerNode(TaskMachine(task, selection_timeout_s=30.0), Executor())  # type: ignore[arg-type]
+    n.percepts.robot = Pose2D(0.0, 0.0, 0.0)
+    return n
+
+
+def test_raise_arm_starts_in_directional_navigation_and_a_selection_sets_the_velocity() -> None:
+    n = node()
+    out = n.tick(0)
+    assert out.state_changed and out.transition.state == "directional_navigation"
+    assert out.transition.display == "directions" and "stop" in out.transition.offer
+    assert out.velocity == STOP
+    n.intents.append(intent("left"))
+    assert n.tick(100_000_000).velocity.w_rps == 0.15  # type: ignore[union-attr]
+    n.intents.append(intent("stop", "stop"))
+    assert n.tick(200_000_000).velocity == STOP
+
+
+def test_drink_offers_only_what_vision_recognises() -> None:
+    n = node("drink")
+    first = n.tick(0)
+    assert first.transition.state == "object_manipulation" and list(first.transition.offer) == ["stop"]
+    n.percepts.objects["can"] = np.eye(4)
+    n.percepts.in_view = {"can"}
+    out = n.tick(100_000_000)
+    assert out.state_changed and list(out.transition.offer) == ["can", "stop"]
+
+
+def test_the_marker_switches_to_body_parts_and_stops_the_base() -> None:
+    n = node()
+    n.tick(0)
+    n.intents.append(intent("forward"))
+    assert n.tick(100_000_000).velocity.v_mps == 0.1  # type: ignore[union-attr]
+    n.percepts.sightings["user_head"] = Sighting(np.eye(4), 150_000_000, ())
+    out = n.tick(200_000_000)
+    assert out.transition.state == "body_parts" and out.transition.display == "body_parts"
+    assert list(out.transition.offer) == ["user_forearm", "stop"]
+    assert out.velocity == STOP
+
+
+def test_targeted_navigation_through_the_step_gate_reaches_m_star_outside_gamma_then_touches() -> None:
+    n = node()
+    n.tick(0)
+    n.percepts.sightings["user_forearm"] = Sighting(np.eye(4), 0, ())
+    n.percepts.objects["user_forearm"] = n.percepts.objects["user_head"] = head_matrix(USER)
+    n.machine.state = "body_parts"
+    n.intents.append(intent("user_forearm", "body_part"))
+    gate, pose, radius = StepGate(), Pose2D(0.5, -0.5, 0.0), n.executor.targeted_params.comfort_radius_m
+    states, closest = [], math.inf
+    for k in range(1, 3000):  # 300 s at 0.1 s
+        now_s = k * 0.1
+        n.percepts.robot = pose
+        out = n.tick(round(now_s * 1e9))
+        states.append(out.transition.state)
+        if out.velocity is not None:
+            gate.request(out.velocity, now_s)
+        pose = advance(pose, gate.current(now_s), 0.1)
+        closest = min(closest, math.hypot(pose.x - USER.x, pose.y - USER.y))
+        if out.transition.state != "targeted_navigation" and "targeted_navigation" in states:
+            break
+    assert "targeted_navigation" in states
+    # the touch needs a fresh sighting of the forearm; this one is 300 s old: the failure says so
+    assert out.transition.state == "failed" and out.transition.reason == "detection_lost"
+    assert closest >= radius - 0.02
+    goal = Pose2D(USER.x + 0.45 * math.cos(USER.theta + math.pi / 2), USER.y + 0.45 * math.sin(USER.theta + math.pi / 2), 0)
+    assert math.hypot(pose.x - goal.x, pose.y - goal.y) < 0.03
+
+
+def test_stop_halts_the_base_in_targeted_navigation_and_says_why() -> None:
+    n = node()
+    n.tick(0)
+    n.percepts.objects["user_forearm"] = n.percepts.objects["user_head"] = head_matrix(USER)
+    n.machine.state = "body_parts"
+    n.intents.append(intent("user_forearm", "body_part"))
+    moving = n.tick(100_000_000)
+    assert moving.transition.state == "targeted_navigation" and moving.velocity != STOP
+    n.intents.append(intent("stop", "stop"))
+    out = n.tick(200_000_000)
+    assert out.transition.state == "halted" and out.transition.reason == "stop_selected"
+    assert out.velocity == STOP
+
+
+def test_a_grasp_that_slips_fails_with_its_reason() -> None:
+    n = node("drink")
+    n.tick(0)
+    n.machine.state, n.machine.held_object = "directional_navigation", "can"
+    n.percepts.holding["right"] = "can"
+    n.tick(100_000_000)
+    n.percepts.holding["right"] = ""
+    out = n.tick(200_000_000)
+    assert out.transition.state == "failed" and out.transition.reason == "grasp_slipped" and out.velocity == STOP
