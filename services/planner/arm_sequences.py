@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from services.planner.interaction import STRAW_TIP_FROM_GRIP_M, raise_arm_waypoints
 from services.planner.percepts import Percepts, base_to_chest
 from services.planner.task_machine import Action
 from services.vision.user_head import HEAD_IN_MARKER_M, MOUTH_IN_MARKER_M
@@ -45,11 +46,12 @@ class ArmParams:
     approach_m: float = 0.08
     """How far behind the object (towards the robot) the hand comes first."""
     carry_lift_m: float = 0.05
-    straw_offset_m: tuple[float, float, float] = (0.0, 0.0, -0.13)
-    """The can's centre relative to the mouth target, base axes: the straw tip at the mouth."""
-    above_forearm_m: float = 0.10
-    through_forearm_m: float = 0.04
-    lift_m: float = 0.12
+    straw_offset_m: tuple[float, float, float] = tuple(float(v) for v in -STRAW_TIP_FROM_GRIP_M)  # type: ignore[assignment]
+    """The can's centre (the grip) relative to the mouth, base axes: the straw's tip at the mouth
+    (:data:`~services.planner.interaction.STRAW_TIP_FROM_GRIP_M`)."""
+    above_forearm_m: float = 0.08
+    through_forearm_m: float = 0.03
+    lift_m: float = 0.15
     touch_force_n: float = 3.0
     """τF of eq. (10)."""
     move_s: float = 2.0
@@ -91,9 +93,8 @@ def sequence_for(action: Action, percepts: Percepts, params: ArmParams, now_s: f
         _fresh(percepts, action.target, now_s, params)
         forearm = percepts.in_base(action.target)
         assert forearm is not None
-        above = forearm + np.array([0.0, 0.0, params.above_forearm_m])
-        through = forearm - np.array([0.0, 0.0, params.through_forearm_m])
-        first, second = _wrist(above, percepts), _wrist(through, percepts)
+        points = raise_arm_waypoints(forearm, params.above_forearm_m, params.through_forearm_m, params.lift_m)
+        first, second = _wrist(points.above, percepts), _wrist(points.touch, percepts)
         params.memory["first"] = np.array(first)
         return [Waypoint(first, move), Waypoint(second, move, stop_on_force=True)]
     hand = percepts.hand_point_in_chest()
