@@ -100,9 +100,8 @@ def test_targeted_navigation_through_the_step_gate_reaches_m_star_outside_gamma_
     # the touch needs a fresh sighting of the forearm; this one is 300 s old: the failure says so
     assert out.transition.state == "failed" and out.transition.reason == "detection_lost"
     assert closest >= radius - 0.02
-    goal = Pose2D(
-        USER.x + 0.45 * math.cos(USER.theta + math.pi / 2), USER.y + 0.45 * math.sin(USER.theta + math.pi / 2), 0
-    )
+    side = USER.theta - math.pi / 2  # the forearm is the user's right one: M* on the user's right
+    goal = Pose2D(USER.x + 0.45 * math.cos(side), USER.y + 0.45 * math.sin(side), 0)
     assert math.hypot(pose.x - goal.x, pose.y - goal.y) < 0.03
 
 

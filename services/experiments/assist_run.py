@@ -38,7 +38,8 @@ def build_parser(experiment: str) -> argparse.ArgumentParser:
     p.add_argument("--out", default=str(default_out), help=f"report directory (default {default_out})")
     p.add_argument("--json", help="where to write the figures (default OUT/<experiment>.json)")
     p.add_argument("--decoder", default="fbcca", help="ssvep decoder (fbcca needs no calibration)")
-    p.add_argument("--detectors", default="marker", help="vision detectors (marker; can, forearm once built)")
+    detectors = "marker,can" if experiment == "drink" else "marker,forearm"
+    p.add_argument("--detectors", default=detectors, help=f"vision detectors (default {detectors})")
     p.add_argument("--slam", action="store_true", help="vision runs RGB-D SLAM (default: odometry only)")
     p.add_argument("--late-rate", type=float, default=0.05, help="share of the user's commands fixated late")
     p.add_argument("--wrong-rate", type=float, default=0.05, help="share of the user's commands first fixated wrong")

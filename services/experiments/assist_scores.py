@@ -17,8 +17,9 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -141,7 +142,8 @@ def score_run(recording: Path, run: RunSeeds, opts: AssistOptions) -> dict[str, 
             [round(float(t), 2), round(float(d), 4)] for t, d in zip(base[::25, 0], distance[::25], strict=True)
         ]
         figures["path"] = [[round(float(x), 4), round(float(y), 4)] for x, y in base[::10, 1:3]]
-        goal = desired_pose(Pose2D(float(centre[1]), float(centre[2]), run.user_seat.yaw), params)
+        side: Literal["left", "right"] = "left" if opts.experiment == "drink" else "right"  # as the executor chooses
+        goal = desired_pose(Pose2D(float(centre[1]), float(centre[2]), run.user_seat.yaw), replace(params, side=side))
         figures["m_star"] = [goal.x, goal.y, goal.theta]
         figures["target_xy"] = [float(centre[1]), float(centre[2])]
         arrived = next((b for s, a, b in spans if s == "targeted_navigation" and b < end_s), None)

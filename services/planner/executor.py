@@ -22,7 +22,7 @@ Events (:class:`Event`) go back to :class:`~services.planner.task_machine.TaskMa
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -35,6 +35,9 @@ from services.planner.task_machine import Action
 
 log = logging.getLogger("surrogate.planner")
 HAND = "right"
+SIDE_OF_TARGET = {"user_head": "left", "user_forearm": "right"}
+"""Which side of the user M* lies on: the head from the user's left (the paper's choice), the
+forearm from the side of the arm (the simulated user's movable arm is its right one)."""
 
 
 @dataclass(frozen=True)
@@ -104,7 +107,9 @@ class Executor:
             self._arm = None
             return []
         if kind == "navigate_targeted":
-            self._navigator = TargetedNavigator(self.targeted_params, body_part=action.target.startswith("user_"))
+            side = SIDE_OF_TARGET.get(action.target, self.targeted_params.side)
+            params = replace(self.targeted_params, side=side)  # type: ignore[arg-type]
+            self._navigator = TargetedNavigator(params, body_part=action.target.startswith("user_"))
             return []
         if kind == "hold":
             self._arm = None  # the controller holds the last goal's end; the machine times the hold
