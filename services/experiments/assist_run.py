@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -97,6 +98,11 @@ def aggregate(experiment: str, per_run: list[dict[str, Any]]) -> dict[str, Any]:
     for key in keys:
         values = [r[key] for r in per_run if r.get(key) is not None]
         report[key] = (max(values) if key in WORST_MAX else min(values)) if values else None
+    report["distribution"] = {
+        key: {"min": min(v), "median": statistics.median(v), "max": max(v), "values": v}
+        for key in (*keys, "sim_s", "wall_s")
+        if (v := [r[key] for r in per_run if r.get(key) is not None])
+    }
     report["wall_s_per_run"] = [r.get("wall_s") for r in per_run]
     report["per_run"] = per_run
     return report
