@@ -26,12 +26,14 @@ import numpy as np
 from schemas.bci import Attention, Intent
 from schemas.foxglove import PoseInFrame
 from schemas.planner import PlannerState
+from schemas.registry import topic
 from services.experiments.assist_stack import AssistOptions, RunSeeds
 from services.experiments.harness import read_recording
 from services.planner.arm_sequences import ArmParams
 from services.planner.geometry import Pose2D
 from services.planner.targeted import TargetedParams, desired_pose
 
+TRUTH_TOPIC = topic("truth/{entity}").name
 NAVIGATING = ("directional_navigation", "targeted_navigation", "halted", "body_parts")
 TARGET_ENTITY = {"drink": "user_head", "raise-arm": "forearm"}
 LIFT_TARGET_M = 0.10
@@ -49,7 +51,7 @@ def read_run(recording: Path) -> dict[str, Any]:
     intents: list[tuple[float, Intent]] = []
     for r in read_recording(recording, types=(PoseInFrame, PlannerState, Attention, Intent)):
         m = r.message
-        if isinstance(m, PoseInFrame) and r.topic == "truth/{entity}":
+        if isinstance(m, PoseInFrame) and r.topic == TRUTH_TOPIC:
             p = m.pose.position
             t = m.header.stamp_ns * 1e-9
             truth.setdefault(str(r.param), []).append((t, p.x, p.y, p.z, _yaw(m.pose.orientation)))

@@ -21,6 +21,7 @@ import math
 
 from schemas.bci import Stimulus, StimulusKind
 from schemas.planner import PlannerState
+from schemas.registry import topic
 from services.ui.offer import StimulusOffer
 from services.ui.stimulus_file import StimulusMenu
 
@@ -31,6 +32,7 @@ DIRECTIONS = ("forward", "left", "right")
 KIND_OF_DISPLAY: dict[str, StimulusKind] = {"objects": "object", "body_parts": "body_part", "directions": "direction"}
 LABELS = {"user_head": "my head", "user_forearm": "my arm", "can": "can"}
 PLANNER_SET = "planner"
+PLANNER_SOURCE = topic("planner/state").name
 
 
 def stop_stimulus() -> Stimulus:
@@ -69,7 +71,7 @@ class PlannerOffer(StimulusOffer):
     def __init__(self, refresh_hz: float = 60.0) -> None:
         self._current: tuple[Stimulus, ...] = (stop_stimulus(),)
         super().__init__(StimulusMenu(sets={PLANNER_SET: self._current}, initial_set=PLANNER_SET,
-                                      refresh_hz=refresh_hz, source="planner/state"))  # fmt: skip
+                                      refresh_hz=refresh_hz, source=PLANNER_SOURCE))  # fmt: skip
         self.set_name = "waiting for the planner"
 
     def apply(self, state: PlannerState) -> bool:
@@ -81,7 +83,7 @@ class PlannerOffer(StimulusOffer):
             return False
         self._current = stimuli
         self.menu = StimulusMenu(sets={PLANNER_SET: stimuli}, initial_set=PLANNER_SET,
-                                 refresh_hz=self.menu.refresh_hz, source="planner/state")  # fmt: skip
+                                 refresh_hz=self.menu.refresh_hz, source=PLANNER_SOURCE)  # fmt: skip
         self.set_name = name
         self.set_id += 1
         return True
