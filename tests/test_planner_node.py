@@ -19,6 +19,7 @@ from services.planner.step_gate import StepGate
 from services.planner.task_machine import TaskMachine
 
 USER = Pose2D(2.0, 1.0, -math.pi / 2)  # the user's head, facing -y
+FOREARM = Pose2D(2.0 - 0.26, 1.0, -math.pi / 2)  # the user's right forearm, 26 cm to its right (-x)
 
 
 def intent(target: str, kind: str = "direction") -> Intent:
@@ -80,10 +81,12 @@ def test_targeted_navigation_through_the_step_gate_reaches_m_star_outside_gamma_
     n = node()
     n.tick(0)
     n.percepts.sightings["user_forearm"] = Sighting(np.eye(4), 0, ())
-    n.percepts.objects["user_forearm"] = n.percepts.objects["user_head"] = head_matrix(USER)
+    n.percepts.objects["user_head"] = head_matrix(USER)
+    n.percepts.objects["user_forearm"] = head_matrix(FOREARM, 0.7)
     n.machine.state = "body_parts"
     n.intents.append(intent("user_forearm", "body_part"))
-    gate, pose, radius = StepGate(), Pose2D(0.5, -0.5, 0.0), n.executor.targeted_params.comfort_radius_m
+    params = n.executor.params_for("user_forearm")
+    gate, pose, radius = StepGate(), Pose2D(0.5, -0.5, 0.0), params.comfort_radius_m
     states, closest = [], math.inf
     for k in range(1, 3000):  # 300 s at 0.1 s
         now_s = k * 0.1
@@ -96,19 +99,23 @@ def test_targeted_navigation_through_the_step_gate_reaches_m_star_outside_gamma_
         closest = min(closest, math.hypot(pose.x - USER.x, pose.y - USER.y))
         if out.transition.state != "targeted_navigation" and "targeted_navigation" in states:
             break
-    assert "targeted_navigation" in states
-    # the touch needs a fresh sighting of the forearm; this one is 300 s old: the failure says so
-    assert out.transition.state == "failed" and out.transition.reason == "detection_lost"
+    assert "targeted_navigation" in states and out.transition.state == "touching"
+    # the forearm's sighting is old: its map memory stands in; the hand goes above it first
+    n.percepts.base_T_hand = n.percepts.base_T_palm = np.eye(4)
+    first = n.tick(round((now_s + 0.1) * 1e9)).arm_goals
+    assert len(first) == 1 and first[0].wrist_in_chest_m[2] > -0.2
     assert closest >= radius - 0.02
-    side = USER.theta - math.pi / 2  # the forearm is the user's right one: M* on the user's right
-    goal = Pose2D(USER.x + 0.45 * math.cos(side), USER.y + 0.45 * math.sin(side), 0)
+    side = FOREARM.theta - math.pi / 2  # the forearm is the user's right one: M* on the user's right
+    d = params.desired_distance_m
+    goal = Pose2D(FOREARM.x + d * math.cos(side), FOREARM.y + d * math.sin(side), 0)
     assert math.hypot(pose.x - goal.x, pose.y - goal.y) < 0.03
 
 
 def test_stop_halts_the_base_in_targeted_navigation_and_says_why() -> None:
     n = node()
     n.tick(0)
-    n.percepts.objects["user_forearm"] = n.percepts.objects["user_head"] = head_matrix(USER)
+    n.percepts.objects["user_head"] = head_matrix(USER)
+    n.percepts.objects["user_forearm"] = head_matrix(FOREARM, 0.7)
     n.machine.state = "body_parts"
     n.intents.append(intent("user_forearm", "body_part"))
     moving = n.tick(100_000_000)
@@ -128,3 +135,13 @@ def test_a_grasp_that_slips_fails_with_its_reason() -> None:
     n.percepts.holding["right"] = ""
     out = n.tick(200_000_000)
     assert out.transition.state == "failed" and out.transition.reason == "grasp_slipped" and out.velocity == STOP
+
+
+def test_without_memory_a_touch_with_no_fresh_sighting_fails_detection_lost() -> None:
+    n = node()
+    n.executor.arm_params.use_memory = False
+    n.tick(0)
+    n.percepts.objects["user_forearm"] = head_matrix(FOREARM, 0.7)
+    n.machine.state, n.machine.target = "touching", "user_forearm"
+    out = n.tick(100_000_000)
+    assert out.transition.state == "failed" and out.transition.reason == "detection_lost" and out.velocity == STOP

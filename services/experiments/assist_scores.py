@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
@@ -31,11 +31,15 @@ from services.experiments.assist_stack import AssistOptions, RunSeeds
 from services.experiments.harness import read_recording
 from services.planner.arm_sequences import ArmParams
 from services.planner.geometry import Pose2D
-from services.planner.targeted import TargetedParams, desired_pose
+from services.planner.targeted import desired_pose, params_for
 
 TRUTH_TOPIC = topic("truth/{entity}").name
 NAVIGATING = ("directional_navigation", "targeted_navigation", "halted", "body_parts")
 TARGET_ENTITY = {"drink": "user_head", "raise-arm": "forearm"}
+"""The ground-truth entity of each task's body part (M* is placed from it)."""
+TARGET_OF_TASK = {"drink": "user_head", "raise-arm": "user_forearm"}
+COMFORT_CENTRE_ENTITY = "user_head"
+"""Γ is centred on the user's head in both tasks (``services.planner.targeted.TARGET_PARAMS``)."""
 LIFT_TARGET_M = 0.10
 
 
@@ -110,12 +114,12 @@ def score_run(recording: Path, run: RunSeeds, opts: AssistOptions) -> dict[str, 
     reason = (last.reason if last is not None and last.state == "failed" else "") or (
         "" if outcome == "done" else f"timeout in state {last.state if last else 'none'}"
     )
-    params = TargetedParams()
-    if opts.comfort_radius_m is not None or opts.desired_distance_m is not None:
-        params = TargetedParams(
-            comfort_radius_m=opts.comfort_radius_m or params.comfort_radius_m,
-            desired_distance_m=opts.desired_distance_m or params.desired_distance_m,
-        )
+    base_params = params_for(TARGET_OF_TASK[opts.experiment])
+    params = replace(
+        base_params,
+        comfort_radius_m=opts.comfort_radius_m or base_params.comfort_radius_m,
+        desired_distance_m=opts.desired_distance_m or base_params.desired_distance_m,
+    )
     target_name = TARGET_ENTITY[opts.experiment]
     figures: dict[str, Any] = {
         "seed": run.seed,
@@ -131,9 +135,9 @@ def score_run(recording: Path, run: RunSeeds, opts: AssistOptions) -> dict[str, 
         "phases": [{"state": s, "start_s": round(a, 2), "duration_s": round(b - a, 2)} for s, a, b in spans],
         "selections": selections(data["attention"], data["intents"]),
     }
-    target = truth.get(target_name)
-    if base is not None and target is not None and len(target):
-        centre = target[-1]
+    target, head = truth.get(target_name), truth.get(COMFORT_CENTRE_ENTITY)
+    if base is not None and target is not None and head is not None and len(target) and len(head):
+        centre, body_part = head[-1], target[-1]
         nav = [(a, b) for s, a, b in spans if s in NAVIGATING]
         mask = np.zeros(len(base), bool)
         for a, b in nav:
@@ -144,8 +148,7 @@ def score_run(recording: Path, run: RunSeeds, opts: AssistOptions) -> dict[str, 
             [round(float(t), 2), round(float(d), 4)] for t, d in zip(base[::25, 0], distance[::25], strict=True)
         ]
         figures["path"] = [[round(float(x), 4), round(float(y), 4)] for x, y in base[::10, 1:3]]
-        side: Literal["left", "right"] = "left" if opts.experiment == "drink" else "right"  # as the executor chooses
-        goal = desired_pose(Pose2D(float(centre[1]), float(centre[2]), run.user_seat.yaw), replace(params, side=side))
+        goal = desired_pose(Pose2D(float(body_part[1]), float(body_part[2]), run.user_seat.yaw), params)
         figures["m_star"] = [goal.x, goal.y, goal.theta]
         figures["target_xy"] = [float(centre[1]), float(centre[2])]
         arrived = next((b for s, a, b in spans if s == "targeted_navigation" and b < end_s), None)

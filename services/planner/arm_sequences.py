@@ -19,6 +19,7 @@ wrist's position only).
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,6 +29,7 @@ from services.planner.percepts import Percepts, base_to_chest
 from services.planner.task_machine import Action
 from services.vision.user_head import HEAD_IN_MARKER_M, MOUTH_IN_MARKER_M
 
+log = logging.getLogger("surrogate.planner")
 MOUTH_IN_HEAD_M = MOUTH_IN_MARKER_M - HEAD_IN_MARKER_M
 """The mouth in the head detection's frame (the HMD marker's axes at the head centre) (3,) [m]."""
 
@@ -56,15 +58,31 @@ class ArmParams:
     """τF of eq. (10)."""
     move_s: float = 2.0
     sighting_max_age_s: float = 1.0
+    use_memory: bool = True
+    """Beyond the paper: with the head at rest the iCub's camera cannot see the can or the forearm
+    from where it interacts (docs/assist.md), so vision's map memory stands in for the sighting."""
     status_timeout_s: float = 2.0
     motion_slack_s: float = 3.0
     memory: dict[str, np.ndarray] = field(default_factory=dict)
     """Points of the current interaction kept for the later actions (first waypoint, touch)."""
 
 
-def _fresh(percepts: Percepts, object_id: str, now_s: float, params: ArmParams) -> None:
-    if not percepts.seen_within(object_id, round(now_s * 1e9), params.sighting_max_age_s):
-        raise LookupError(f"no sighting of {object_id!r} within {params.sighting_max_age_s:.1f} s")
+def locate(
+    percepts: Percepts, object_id: str, now_s: float, params: ArmParams, offset_m: np.ndarray | None = None
+) -> np.ndarray:
+    """A point of ``object_id`` in base (3,) [m]: from a sighting within ``sighting_max_age_s`` (eq. 9,
+    the camera), else (``use_memory``) from vision's map memory through odometry, else
+    :class:`LookupError`."""
+    if percepts.seen_within(object_id, round(now_s * 1e9), params.sighting_max_age_s):
+        point = percepts.in_base(object_id, offset_m)
+        if point is not None:
+            return point
+    if params.use_memory:
+        point = percepts.in_base_from_memory(object_id, offset_m)
+        if point is not None:
+            log.info("%s is not in view: its map memory through odometry stands in for the camera", object_id)
+            return point
+    raise LookupError(f"no sighting of {object_id!r} within {params.sighting_max_age_s:.1f} s and no memory of it")
 
 
 def _wrist(palm_in_base: np.ndarray, percepts: Percepts) -> tuple[float, float, float]:
@@ -76,23 +94,17 @@ def sequence_for(action: Action, percepts: Percepts, params: ArmParams, now_s: f
     """The waypoints of ``action``; :class:`LookupError` when what it needs has not been seen."""
     kind, move = action.kind, params.move_s
     if kind == "grasp":
-        _fresh(percepts, action.object_id, now_s, params)
-        obj = percepts.in_base(action.object_id)
-        assert obj is not None
+        obj = locate(percepts, action.object_id, now_s, params)
         behind = obj - np.array([params.approach_m, 0.0, 0.0])
         lifted = obj + np.array([0.0, 0.0, params.carry_lift_m])
         return [Waypoint(_wrist(p, percepts), move) for p in (behind, obj, lifted)]
     if kind == "give":
-        _fresh(percepts, action.target, now_s, params)
-        mouth = percepts.in_base(action.target, MOUTH_IN_HEAD_M)
-        assert mouth is not None
+        mouth = locate(percepts, action.target, now_s, params, MOUTH_IN_HEAD_M)
         can = mouth + np.asarray(params.straw_offset_m)
         before = can - np.array([params.approach_m, 0.0, 0.0])
         return [Waypoint(_wrist(before, percepts), move), Waypoint(_wrist(can, percepts), move)]
     if kind == "touch":
-        _fresh(percepts, action.target, now_s, params)
-        forearm = percepts.in_base(action.target)
-        assert forearm is not None
+        forearm = locate(percepts, action.target, now_s, params)
         points = raise_arm_waypoints(forearm, params.above_forearm_m, params.through_forearm_m, params.lift_m)
         first, second = _wrist(points.above, percepts), _wrist(points.touch, percepts)
         params.memory["first"] = np.array(first)

@@ -22,7 +22,7 @@ Events (:class:`Event`) go back to :class:`~services.planner.task_machine.TaskMa
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -30,14 +30,13 @@ from services.planner.arm_sequences import ArmParams, Waypoint, sequence_for
 from services.planner.commands import STOP, BaseCommand
 from services.planner.directional import directional_command
 from services.planner.percepts import Percepts
-from services.planner.targeted import TargetedNavigator, TargetedParams, TargetedStep
+from services.planner.targeted import TargetedNavigator, TargetedParams, TargetedStep, params_for
 from services.planner.task_machine import Action
 
 log = logging.getLogger("surrogate.planner")
 HAND = "right"
-SIDE_OF_TARGET = {"user_head": "left", "user_forearm": "right"}
-"""Which side of the user M* lies on: the head from the user's left (the paper's choice), the
-forearm from the side of the arm (the simulated user's movable arm is its right one)."""
+COMFORT_CENTRE = "user_head"
+"""Γ is centred on the user's head, also when the target is the forearm (``params_for``)."""
 
 
 @dataclass(frozen=True)
@@ -78,9 +77,13 @@ class _Arm:
 
 class Executor:
     def __init__(
-        self, targeted: TargetedParams | None = None, arm: ArmParams | None = None, step_period_s: float = 0.7
+        self,
+        targeted: dict[str, TargetedParams] | None = None,
+        arm: ArmParams | None = None,
+        step_period_s: float = 0.7,
     ) -> None:
-        self.targeted_params = targeted or TargetedParams()
+        self.targeted_params = targeted or {}
+        """Parameters by target; a target not listed takes the iCub's (:func:`params_for`)."""
         self.arm_params = arm or ArmParams()
         self.step_period_s = step_period_s
         self.action: Action = Action("none")
@@ -107,9 +110,9 @@ class Executor:
             self._arm = None
             return []
         if kind == "navigate_targeted":
-            side = SIDE_OF_TARGET.get(action.target, self.targeted_params.side)
-            params = replace(self.targeted_params, side=side)  # type: ignore[arg-type]
-            self._navigator = TargetedNavigator(params, body_part=action.target.startswith("user_"))
+            self._navigator = TargetedNavigator(
+                self.params_for(action.target), body_part=action.target.startswith("user_")
+            )
             return []
         if kind == "hold":
             self._arm = None  # the controller holds the last goal's end; the machine times the hold
@@ -129,6 +132,11 @@ class Executor:
             return []
         log.warning("action %r is not one this executor carries out", kind)
         return []
+
+    def params_for(self, target: str) -> TargetedParams:
+        if target in self.targeted_params:
+            return self.targeted_params[target]
+        return params_for(target) if target.startswith("user_") else TargetedParams()
 
     # -- the control tick -------------------------------------------------------------------------
     def step(self, now_s: float, percepts: Percepts) -> Outbox:
@@ -153,7 +161,8 @@ class Executor:
             out.events.append(Event("failure", "navigation_failed"))
             self._navigator = None
             return
-        step = self._navigator.step(percepts.robot, target)
+        centre = percepts.target(COMFORT_CENTRE) if self._navigator.body_part else None
+        step = self._navigator.step(percepts.robot, target, centre)
         out.navigation, out.phase = step, step.phase
         if not step.done:
             out.velocity = step.command

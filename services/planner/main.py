@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import sys
 import threading
+from dataclasses import replace
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -28,7 +29,7 @@ from services.bus_api import Bus
 from services.planner.arm_sequences import ArmParams
 from services.planner.executor import Executor
 from services.planner.node import PlannerNode, TickOutput
-from services.planner.targeted import TargetedParams
+from services.planner.targeted import params_for
 from services.planner.task_machine import TaskMachine
 from services.runtime import service_main
 from services.ticks import ticks
@@ -43,9 +44,11 @@ class PlannerConfig(BaseModel):
 
     task: str = Field(default="drink", description="drink or raise_arm (seed 001, V)")
     period_s: float = Field(default=0.1, gt=0, le=0.7, description="control period [s of sim time]")
-    comfort_radius_m: float = Field(default=TargetedParams().comfort_radius_m, gt=0, description="R of Γ [m]")
-    desired_distance_m: float = Field(
-        default=TargetedParams().desired_distance_m, gt=0, description="distance of M* from the body part [m]"
+    comfort_radius_m: float | None = Field(
+        default=None, gt=0, description="R of Γ round the user's head [m] (default: the iCub's, docs/planner.md)"
+    )
+    desired_distance_m: float | None = Field(
+        default=None, gt=0, description="distance of M* from the task's body part [m] (default: the iCub's)"
     )
     selection_timeout_s: float = Field(default=90.0, gt=0, description="no selection this long: bci_timeout [s]")
     touch_force_n: float = Field(default=ArmParams().touch_force_n, gt=0, description="τF of eq. (10) [N]")
@@ -60,7 +63,14 @@ class PlannerConfig(BaseModel):
 
 
 def run(bus: Bus, cfg: PlannerConfig, stop: threading.Event) -> None:
-    targeted = TargetedParams(comfort_radius_m=cfg.comfort_radius_m, desired_distance_m=cfg.desired_distance_m)
+    target = "user_head" if cfg.task == "drink" else "user_forearm"
+    params = params_for(target)
+    params = replace(
+        params,
+        comfort_radius_m=cfg.comfort_radius_m or params.comfort_radius_m,
+        desired_distance_m=cfg.desired_distance_m or params.desired_distance_m,
+    )
+    targeted = {target: params}
     machine = TaskMachine(cfg.task, selection_timeout_s=cfg.selection_timeout_s)  # type: ignore[arg-type]
     node = PlannerNode(machine, Executor(targeted, ArmParams(touch_force_n=cfg.touch_force_n)))
     p = node.percepts
@@ -77,7 +87,8 @@ def run(bus: Bus, cfg: PlannerConfig, stop: threading.Event) -> None:
     state_pub, velocity_pub = bus.publisher("planner/state"), bus.publisher("planner/base_velocity")
     goal_pub, grasp_pub = bus.publisher("motion/goal/{limb}", ARM_GROUP), bus.publisher("cmd/grasp")
     next_state_ns = 0
-    log.info("planner for %s: Γ R = %.2f m, M* at %.2f m", cfg.task, cfg.comfort_radius_m, cfg.desired_distance_m)
+    log.info("planner for %s: Γ R = %.2f m round the head, M* %.2f m %s of the %s", cfg.task,
+             params.comfort_radius_m, params.desired_distance_m, params.side, target)  # fmt: skip
     try:
         for tick in ticks(bus, cfg.period_s, stop, participant="planner"):
             for item in subs["intent"].drain():

@@ -80,7 +80,8 @@ class PlannerNode:
         ):
             transitions.append(self.machine.on_marker_seen())
         watched = self.machine.target if state in NEEDS_DETECTION else ""
-        if watched and not self.percepts.seen_within(watched, now_ns, self.detection_lost_after_s):
+        remembered = self.executor.arm_params.use_memory and watched in self.percepts.objects
+        if watched and not remembered and not self.percepts.seen_within(watched, now_ns, self.detection_lost_after_s):
             transitions.append(self.machine.on_detection_lost())
         holding = bool(self.percepts.holding.get(HAND))
         if self._was_holding and not holding and self.machine.held_object and self.machine.state not in ("done",):

@@ -159,6 +159,18 @@ class Percepts:
         point = s.camera_T_object @ np.append(local, 1.0)
         return (self.base_T_camera @ point)[:3]
 
+    def in_base_from_memory(self, object_id: str, offset_in_object_m: np.ndarray | None = None) -> np.ndarray | None:
+        """The same point from vision's map memory through the robot's map pose (3,) [m] in base:
+        ``(map_T_base)⁻¹ · map_T_object`` (map = odom: z measured from the base frame's height)."""
+        matrix = self.objects.get(object_id)
+        if matrix is None or self.robot is None:
+            return None
+        local = np.zeros(3) if offset_in_object_m is None else np.asarray(offset_in_object_m, float)
+        x, y, z = (matrix @ np.append(local, 1.0))[:3]
+        c, s = math.cos(self.robot.theta), math.sin(self.robot.theta)
+        dx, dy = x - self.robot.x, y - self.robot.y
+        return np.array([c * dx + s * dy, -s * dx + c * dy, z])
+
     def hand_point_in_chest(self) -> np.ndarray | None:
         """Where the wrist is now, in the chest frame at rest (3,) [m] (the arm goal's frame)."""
         return None if self.base_T_hand is None else base_to_chest(self.base_T_hand[:3, 3])
