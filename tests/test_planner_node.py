@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from planner_unicycle import advance
 
 from schemas.base import Header
@@ -16,7 +17,7 @@ from services.planner.geometry import Pose2D
 from services.planner.node import PlannerNode
 from services.planner.percepts import Sighting
 from services.planner.step_gate import StepGate
-from services.planner.task_machine import TaskMachine
+from services.planner.task_machine import Action, TaskMachine
 
 USER = Pose2D(2.0, 1.0, -math.pi / 2)  # the user's head, facing -y
 FOREARM = Pose2D(2.0 - 0.26, 1.0, -math.pi / 2)  # the user's right forearm, 26 cm to its right (-x)
@@ -145,3 +146,19 @@ def test_without_memory_a_touch_with_no_fresh_sighting_fails_detection_lost() ->
     n.machine.state, n.machine.target = "touching", "user_forearm"
     out = n.tick(100_000_000)
     assert out.transition.state == "failed" and out.transition.reason == "detection_lost" and out.velocity == STOP
+
+
+@pytest.mark.parametrize(
+    "state",
+    ["object_manipulation", "grasping", "directional_navigation", "body_parts", "targeted_navigation", "giving",
+     "touching", "closing", "lifting", "holding", "lowering", "returning", "halted"],
+)  # fmt: skip
+def test_a_stop_selection_commands_the_base_to_stop_in_every_state(state: str) -> None:
+    n = node("drink" if state in ("object_manipulation", "grasping", "giving") else "raise_arm")
+    n.tick(0)
+    n.machine.state, n.machine.target = state, "user_forearm"
+    n.executor.start(Action("navigate_directional", direction="forward"), 0.05, n.percepts)  # moving
+    n.intents.append(intent("stop", "stop"))
+    out = n.tick(100_000_000)
+    assert out.velocity == STOP, state
+    assert out.transition.state in ("halted", "directional_navigation")
