@@ -12,7 +12,8 @@ Each tick :meth:`GoalUser.update` decides what the user wants now (:func:`wanted
   yet selected in this set;
 - with the directional stimuli on offer, a direction from what it sees (:func:`wanted_direction`):
   turn towards itself when it is off the robot's heading, forward when roughly ahead, stop when
-  close; with hysteresis that anticipates the BCI's latency, and nothing to select while the
+  close (and, stopped close by with the directions still on offer, a turn towards itself: the
+  robot has not seen the marker yet, e.g. after a halt); with hysteresis that anticipates the BCI's latency, and nothing to select while the
   command in force (the last direction the decoder issued) is already the wanted one;
 - otherwise nothing (it rests).
 
@@ -94,6 +95,8 @@ class GoalParams:
 def wanted_direction(view: RoomView, in_force: str, params: GoalParams) -> str:
     """The direction the user wants with ``in_force`` the command the robot executes now."""
     if view.distance_m < params.stop_within_m:
+        if in_force == "stop":  # close, stopped, still offered directions: the robot has not seen the
+            return "left" if view.bearing_rad > 0 else "right"  # marker; turn it towards oneself
         return "stop"
     turning = in_force in ("left", "right")
     limit = params.forward_within_rad if turning else params.turn_beyond_rad
