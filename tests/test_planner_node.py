@@ -162,3 +162,16 @@ def test_a_stop_selection_commands_the_base_to_stop_in_every_state(state: str) -
     out = n.tick(100_000_000)
     assert out.velocity == STOP, state
     assert out.transition.state in ("halted", "directional_navigation")
+
+
+def test_a_gripper_that_does_not_close_on_the_forearm_fails_and_says_so() -> None:
+    n = node()
+    n.tick(0)
+    n.machine.state, n.machine.target = "touching", "user_forearm"
+    n.percepts.sightings["user_forearm"] = Sighting(np.eye(4), 0, ())
+    first = n.machine.on_touch()
+    n.executor.start(first.action, 0.0, n.percepts)
+    out = n.tick(100_000_000)
+    assert out.grasps == ["grasp"] and n.machine.state == "closing"
+    out = n.tick(2_500_000_000)
+    assert out.transition.state == "failed" and out.transition.reason == "motion_failed" and out.velocity == STOP

@@ -62,6 +62,8 @@ class ArmParams:
     """Beyond the paper: with the head at rest the iCub's camera cannot see the can or the forearm
     from where it interacts (docs/assist.md), so vision's map memory stands in for the sighting."""
     status_timeout_s: float = 2.0
+    close_timeout_s: float = 2.0
+    """The gripper must hold what it closed on within this long [s]."""
     motion_slack_s: float = 3.0
     memory: dict[str, np.ndarray] = field(default_factory=dict)
     """Points of the current interaction kept for the later actions (first waypoint, touch)."""

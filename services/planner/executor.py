@@ -93,6 +93,7 @@ class Executor:
         self._arm: _Arm | None = None
         self._goal_counter = 0
         self._pending_grasp: list[str] = []
+        self._closing_since_s = 0.0
 
     # -- starting actions -------------------------------------------------------------------------
     def start(self, action: Action, now_s: float, percepts: Percepts) -> list[Event]:
@@ -121,7 +122,7 @@ class Executor:
             if kind in ("grasp", "close_gripper"):
                 self._pending_grasp.append("grasp")
             if kind == "close_gripper":
-                self._arm = None
+                self._arm, self._closing_since_s = None, now_s
                 return []
             try:
                 waypoints = sequence_for(action, percepts, self.arm_params, now_s)
@@ -148,9 +149,16 @@ class Executor:
             out.velocity = self._command
         if self._arm is not None:
             self._run_arm(now_s, percepts, out)
-        if self.action.kind == "close_gripper" and percepts.holding.get(HAND):
-            out.events.append(Event("grasp_closed"))
-            self.action = Action("hold")
+        if self.action.kind == "close_gripper":
+            if percepts.holding.get(HAND):
+                out.events.append(Event("grasp_closed"))
+                self.action = Action("hold")
+            elif now_s - self._closing_since_s > self.arm_params.close_timeout_s:
+                log.warning(
+                    "the gripper did not close on %s within %.1f s", self.action.target, self.arm_params.close_timeout_s
+                )
+                out.events.append(Event("failure", "motion_failed"))
+                self.action = Action("hold")
         return out
 
     def _navigate(self, now_s: float, percepts: Percepts, out: Outbox) -> None:
