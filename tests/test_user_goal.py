@@ -133,3 +133,14 @@ def test_an_unknown_goal_is_refused_naming_the_choices() -> None:
         user("dance")
     with pytest.raises(ValueError, match="raise-arm"):
         UserConfig(goal="dance")
+
+
+def test_the_user_brings_the_robot_in_front_of_itself_then_turns_it_to_face_it() -> None:
+    params = GoalParams()
+    facing_down = -math.pi / 2  # the user at (2, 2) faces -y: its front spot is (2, 0.4)
+    far = RoomView((0.0, 0.4), 0.0, (2.0, 2.0), facing_down)
+    assert wanted_direction(far, "stop", params) == "forward"  # the spot is straight ahead, not the user
+    there = RoomView((2.0, 0.45), 0.0, (2.0, 2.0), facing_down)
+    assert wanted_direction(there, "forward", params) == "left"  # at the spot: turn to face the user
+    facing = RoomView((2.0, 0.45), math.pi / 2, (2.0, 2.0), facing_down)
+    assert wanted_direction(facing, "left", params) == "stop"

@@ -11,7 +11,9 @@ Each tick :meth:`GoalUser.update` decides what the user wants now (:func:`wanted
 - an object or body part of its goal on offer (``can`` before ``user_head`` for ``drink``), not
   yet selected in this set;
 - with the directional stimuli on offer, a direction from what it sees (:func:`wanted_direction`):
-  turn towards itself when it is off the robot's heading, forward when roughly ahead, stop when
+  towards the spot ``front_spot_m`` in front of itself (where the robot can see the HMD's marker),
+  there turn the robot to face itself; turn when the aim is off the robot's heading, forward when
+  roughly ahead, stop when
   close (and, stopped close by with the directions still on offer, a turn towards itself: the
   robot has not seen the marker yet, e.g. after a halt); with hysteresis that anticipates the BCI's latency, and nothing to select while the
   command in force (the last direction the decoder issued) is already the wanted one;
@@ -61,6 +63,9 @@ class RoomView:
     """Heading about +z [rad], 0 along world +x."""
     user_xy: tuple[float, float]
     """The user's head [m]."""
+    user_facing_rad: float | None = None
+    """Where the user faces [rad] (world), if known: the robot is brought in front of the user, where
+    it can see the HMD's marker."""
 
     @property
     def distance_m(self) -> float:
@@ -69,8 +74,18 @@ class RoomView:
     @property
     def bearing_rad(self) -> float:
         """Where the user is from the robot's heading [rad], positive to the robot's left."""
-        heading = math.atan2(self.user_xy[1] - self.robot_xy[1], self.user_xy[0] - self.robot_xy[0])
+        return self.bearing_to(self.user_xy)
+
+    def bearing_to(self, xy: tuple[float, float]) -> float:
+        heading = math.atan2(xy[1] - self.robot_xy[1], xy[0] - self.robot_xy[0])
         return math.remainder(heading - self.robot_yaw_rad, 2 * math.pi)
+
+    def front_spot(self, distance_m: float) -> tuple[float, float] | None:
+        """The point ``distance_m`` in front of the user [m], where the robot sees the marker."""
+        if self.user_facing_rad is None:
+            return None
+        f = self.user_facing_rad
+        return (self.user_xy[0] + distance_m * math.cos(f), self.user_xy[1] + distance_m * math.sin(f))
 
 
 @dataclass(frozen=True)
@@ -83,6 +98,9 @@ class GoalParams:
     forward_within_rad: float = math.radians(22.0)
     """Turning, go forward once the user is this close to the heading: ω* (0.15 rad/s) times the
     ~2.5 s a selection takes is 21°, so the turn ends near zero bearing."""
+    front_spot_m: float = 1.6
+    """The user steers the robot to this far in front of itself first, then turns it to face it."""
+    spot_radius_m: float = 0.35
     stop_within_m: float = 1.3
     """Stop the robot when it is this close to the user's head [m] (the planner takes over once it
     sees the marker; a person would not let the robot walk into them)."""
@@ -101,6 +119,14 @@ def wanted_direction(view: RoomView, in_force: str, params: GoalParams) -> str:
     turning = in_force in ("left", "right")
     limit = params.forward_within_rad if turning else params.turn_beyond_rad
     bearing = view.bearing_rad
+    spot = view.front_spot(params.front_spot_m)
+    if spot is not None:
+        if math.hypot(spot[0] - view.robot_xy[0], spot[1] - view.robot_xy[1]) > params.spot_radius_m:
+            bearing = view.bearing_to(spot)  # first in front of the user
+        elif abs(bearing) < params.forward_within_rad:
+            return "stop"  # in front of the user, facing it: the robot sees the marker
+        else:
+            return "left" if bearing > 0 else "right"
     if abs(bearing) > limit:
         return "left" if bearing > 0 else "right"
     return "forward"

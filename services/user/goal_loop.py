@@ -1,7 +1,8 @@
 """The goal-driven user's loop (``surrogate user --goal drink``): stimuli, intents and what it sees of
 the room in, its gaze out on ``user/attention``.
 
-What it sees is the simulator's ground truth (``truth/base``, ``truth/user_head``): the user stands
+What it sees is the simulator's ground truth (``truth/base``, ``truth/user_head``: where it sits
+and faces): the user stands
 in for a person in the room, so its bus role is ``user_standin``. It never reads the planner.
 """
 
@@ -40,7 +41,7 @@ def room_view(robot: PoseInFrame | None, head: PoseInFrame | None) -> RoomView |
     if robot is None or head is None:
         return None
     p, h = robot.pose.position, head.pose.position
-    return RoomView((p.x, p.y), yaw_of(robot.pose), (h.x, h.y))
+    return RoomView((p.x, p.y), yaw_of(robot.pose), (h.x, h.y), yaw_of(head.pose))
 
 
 def goal_user(cfg: UserConfig) -> GoalUser:
