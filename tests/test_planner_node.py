@@ -175,3 +175,17 @@ def test_a_gripper_that_does_not_close_on_the_forearm_fails_and_says_so() -> Non
     assert out.grasps == ["grasp"] and n.machine.state == "closing"
     out = n.tick(2_500_000_000)
     assert out.transition.state == "failed" and out.transition.reason == "motion_failed" and out.velocity == STOP
+
+
+def test_an_m_star_inside_gamma_on_the_estimates_is_moved_out_and_the_planner_goes_on() -> None:
+    n = node()
+    n.tick(0)
+    n.percepts.objects["user_head"] = head_matrix(USER)
+    n.percepts.objects["user_forearm"] = head_matrix(Pose2D(USER.x - 0.20, USER.y, USER.theta), 0.7)  # M* 0.55 m away
+    n.machine.state = "body_parts"
+    n.intents.append(intent("user_forearm", "body_part"))
+    n.percepts.robot = Pose2D(0.5, -0.5, 0.0)
+    out = n.tick(100_000_000)
+    assert out.transition.state == "targeted_navigation" and out.velocity != STOP
+    navigator = n.executor._navigator
+    assert navigator is not None and navigator.params.desired_distance_m >= 0.35 + 0.06

@@ -22,15 +22,16 @@ Events (:class:`Event`) go back to :class:`~services.planner.task_machine.TaskMa
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from services.planner.arm_sequences import ArmParams, Waypoint, sequence_for
 from services.planner.commands import STOP, BaseCommand
 from services.planner.directional import directional_command
+from services.planner.geometry import Pose2D
 from services.planner.percepts import Percepts
-from services.planner.targeted import TargetedNavigator, TargetedParams, TargetedStep, params_for
+from services.planner.targeted import TargetedNavigator, TargetedParams, TargetedStep, desired_pose, params_for
 from services.planner.task_machine import Action
 
 log = logging.getLogger("surrogate.planner")
@@ -73,6 +74,19 @@ class _Arm:
     goal_id: str = ""
     sent_s: float = 0.0
     closed_reported: bool = False
+
+
+def clear_of_comfort(
+    params: TargetedParams, target: Pose2D, centre: Pose2D, margin_m: float = 0.02
+) -> TargetedParams | None:
+    """``params`` with M* moved along its side until it lies ``margin_m`` outside Γ (centred on
+    ``centre``, radius R), or ``None`` if no distance up to 1 m does."""
+    for step in range(0, 51):
+        d = params.desired_distance_m + 0.02 * step
+        candidate = replace(params, desired_distance_m=d)
+        if desired_pose(target, candidate).distance_to(centre) >= params.comfort_radius_m + margin_m:
+            return candidate
+    return None
 
 
 class Executor:
@@ -170,7 +184,20 @@ class Executor:
             self._navigator = None
             return
         centre = percepts.target(COMFORT_CENTRE) if self._navigator.body_part else None
-        step = self._navigator.step(percepts.robot, target, centre)
+        try:
+            step = self._navigator.step(percepts.robot, target, centre)
+        except ValueError as exc:  # M* inside Γ on these estimates: move M* out along its side, once
+            cleared = clear_of_comfort(self._navigator.params, target, centre) if centre is not None else None
+            if cleared is None or self._navigator.params.desired_distance_m == cleared.desired_distance_m:
+                log.warning("targeted navigation to %s: %s", self.action.target, exc)
+                out.velocity = STOP
+                out.events.append(Event("failure", "navigation_failed"))
+                self._navigator = None
+                return
+            log.warning("%s: M* moved to %.3f m from the %s so that it lies outside Γ", exc,
+                        cleared.desired_distance_m, self.action.target)  # fmt: skip
+            self._navigator = TargetedNavigator(cleared, body_part=True)
+            step = self._navigator.step(percepts.robot, target, centre)
         out.navigation, out.phase = step, step.phase
         if not step.done:
             out.velocity = step.command
