@@ -78,6 +78,8 @@ def test_body_part_of_the_goal_wins_over_steering() -> None:
         ((3.0, 3 * math.tan(math.radians(20))), "left", "forward"),
         ((1.0, 0.5), "forward", "stop"),  # closer than 1.3 m
         ((1.0, 0.5), "stop", "left"),  # close and stopped, directions still offered: turn to be seen
+        ((1.0, 0.5), "left", "left"),  # ... until it faces the user
+        ((1.0, 0.1), "left", "stop"),
     ],
 )
 def test_wanted_direction_steers_towards_the_user_with_hysteresis(

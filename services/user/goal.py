@@ -113,9 +113,11 @@ class GoalParams:
 def wanted_direction(view: RoomView, in_force: str, params: GoalParams) -> str:
     """The direction the user wants with ``in_force`` the command the robot executes now."""
     if view.distance_m < params.stop_within_m:
-        if in_force == "stop":  # close, stopped, still offered directions: the robot has not seen the
-            return "left" if view.bearing_rad > 0 else "right"  # marker; turn it towards oneself
-        return "stop"
+        # close by with the directions still on offer (the robot has not seen the marker, e.g. after
+        # a halt): turn it until it faces oneself, then stop
+        if abs(view.bearing_rad) < params.forward_within_rad or in_force == "forward":
+            return "stop"
+        return "left" if view.bearing_rad > 0 else "right"
     turning = in_force in ("left", "right")
     limit = params.forward_within_rad if turning else params.turn_beyond_rad
     bearing = view.bearing_rad
