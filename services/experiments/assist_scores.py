@@ -151,7 +151,11 @@ def score_run(recording: Path, run: RunSeeds, opts: AssistOptions) -> dict[str, 
         goal = desired_pose(Pose2D(float(body_part[1]), float(body_part[2]), run.user_seat.yaw), params)
         figures["m_star"] = [goal.x, goal.y, goal.theta]
         figures["target_xy"] = [float(centre[1]), float(centre[2])]
-        arrived = next((b for s, a, b in spans if s == "targeted_navigation" and b < end_s), None)
+        arrived = next(  # the end of a targeted navigation that arrived (the interaction followed)
+            (b for (s, _, b), (after, _, _) in zip(spans, spans[1:], strict=False)
+             if s == "targeted_navigation" and after in ("touching", "giving")),
+            None,
+        )  # fmt: skip
         if arrived is not None:
             at = _at(base, arrived)
             figures["final_position_error_m"] = round(math.hypot(at[1] - goal.x, at[2] - goal.y), 4)
