@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import math
+from itertools import pairwise
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -152,7 +153,7 @@ def score_run(recording: Path, run: RunSeeds, opts: AssistOptions) -> dict[str, 
         figures["m_star"] = [goal.x, goal.y, goal.theta]
         figures["target_xy"] = [float(centre[1]), float(centre[2])]
         arrived = next(  # the end of a targeted navigation that arrived (the interaction followed)
-            (b for (s, _, b), (after, _, _) in zip(spans, spans[1:], strict=False)
+            (b for (s, _, b), (after, _, _) in pairwise(spans)
              if s == "targeted_navigation" and after in ("touching", "giving")),
             None,
         )  # fmt: skip
