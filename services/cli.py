@@ -36,6 +36,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "cue-block": ("services.ui.cue_block", "the HMD of a calibration block: stimuli and cues (in place of ui)"),
     "cue-follower": ("services.user.cue_follower", "the simulated user of a calibration block (in place of user)"),
     "limb": ("services.limbs.main", "one limb controller (eyes, head, torso, arm) at 200 Hz"),
+    "planner": ("services.planner.main", "the task state machine, navigation and interaction (seed 001)"),
+    "walking": ("services.walking.main", "the planner's base velocity, one 0.7 s walking step at a time (--planar)"),
     "experiment": ("services.experiments.main", "run an experiment and write its report"),
 }
 
