@@ -5,7 +5,7 @@ loopback. At 200 Hz the sender stamps ``time.monotonic_ns()`` (system-wide on Li
 processes read the same clock), builds the message (pydantic validation), serialises and
 publishes it; the receiver decodes and validates it and reads the clock again in its callback.
 ``small`` is a ~300-byte ``JointState`` on ``sim/joint_states``; ``large`` a 320x240 rgb8
-``RawImage`` on ``sim/camera/rgb`` (307 KB of JSON). The same payload sizes go through a bare
+frame's bytes in a ``CompressedImage`` on ``sim/camera/rgb`` (307 KB of JSON). The same payload sizes go through a bare
 zenoh-python publisher/subscriber in the same run, interleaved, as the reference
 (``services.bus.BareZenoh``: the same client session with nothing of the bus on top).
 A last phase measures back-to-back ping-pong (round trip / 2, typed ``JointCommand`` both ways,
@@ -94,17 +94,11 @@ def image_bytes() -> bytes:
 
 def large_message(stamp_ns: int, seq: int, data: bytes):  # type: ignore[no-untyped-def]
     from schemas.base import Header
-    from schemas.foxglove import RawImage
+    from schemas.foxglove import CompressedImage
 
     header = Header(stamp_ns=stamp_ns, frame_id="camera_optical", seq=seq)
-    return RawImage(
-        **RawImage.stamp_fields(header),
-        width=IMAGE_W,
-        height=IMAGE_H,
-        encoding="rgb8",  # type: ignore[arg-type]
-        step=IMAGE_W * 3,
-        data=data,
-    )
+    # sim/camera/rgb carries CompressedImage now; the bytes keep the size of a raw frame
+    return CompressedImage(**CompressedImage.stamp_fields(header), format="jpeg", data=data)
 
 
 # -- receiver (child process) -------------------------------------------------------------------

@@ -2,7 +2,7 @@
 end to end through the router, with the loss counted from the file itself.
 
 A publisher process sends pre-encoded messages as fast as it can (``large``: 320x240 rgb8
-``RawImage`` frames on ``sim/camera/rgb``, 307 KB of JSON each, every frame different: a smooth
+frames' bytes in ``CompressedImage`` messages on ``sim/camera/rgb``, 307 KB of JSON each, every frame different: a smooth
 gradient that moves plus sensor-like noise, so compression sees realistic data; ``small``:
 ~300-byte ``JointState`` messages on ``sim/joint_states``) to ``surrogate record`` (the real
 service, default settings: zstd level 1 chunks of 4 MB, 0.5 s flushes). When the publisher is done the recorder
@@ -40,7 +40,7 @@ def large_payloads(count: int) -> list[bytes]:
     import numpy as np
 
     from schemas.base import Header
-    from schemas.foxglove import RawImage
+    from schemas.foxglove import CompressedImage
 
     rng = np.random.default_rng(0)
     yy, xx = np.mgrid[0:IMAGE_H, 0:IMAGE_W]
@@ -50,13 +50,8 @@ def large_payloads(count: int) -> list[bytes]:
         frame = np.clip(base + rng.normal(0, 2, base.shape), 0, 255).astype(np.uint8)
         header = Header(stamp_ns=i * 66_666_667, frame_id="camera_optical", seq=i)
         out.append(
-            RawImage(
-                **RawImage.stamp_fields(header),
-                width=IMAGE_W,
-                height=IMAGE_H,
-                encoding="rgb8",  # type: ignore[arg-type]
-                step=IMAGE_W * 3,
-                data=frame.tobytes(),
+            CompressedImage(  # sim/camera/rgb's type; the bytes are a raw frame's, as before
+                **CompressedImage.stamp_fields(header), format="jpeg", data=frame.tobytes()
             )
             .model_dump_json()
             .encode()
@@ -253,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     rows = [
         [
-            "large (307 KB RawImage)",
+            "large (307 KB raw frame)",
             f"{large['sent']:.0f}",
             f"{large['lost']:.0f}",
             f"{large['mb_per_s']:.1f} MB/s",

@@ -13,7 +13,7 @@ from enum import StrEnum
 
 from schemas.base import Message
 from schemas.bci import Attention, EegChunk, Intent, SsvepScores, StimulusSet
-from schemas.foxglove import CameraCalibration, CompressedImage, FrameTransforms, PoseInFrame, PosesInFrame, RawImage
+from schemas.foxglove import CameraCalibration, CompressedImage, FrameTransforms, PoseInFrame, PosesInFrame
 from schemas.health import ServiceHealth
 from schemas.lockstep import LockstepAck
 from schemas.motion import DemonstrationTrial, GazeFixation, HumanPose
@@ -193,20 +193,20 @@ TOPICS: tuple[Topic, ...] = (
     Topic("sim/wrench/{hand}", Wrench, 200.0, "sim", L, "External wrench at a wrist F/T sensor.", HANDS),
     Topic(
         "sim/camera/rgb",
-        RawImage,
+        CompressedImage,
         15.0,
         "camera",
         L,
-        "Head camera colour image (rgb8), rendered from sim/state.",
+        "Head camera colour image (JPEG), rendered from sim/state; decode with services.image_codec.",
         max_payload_bytes=IMAGE_BYTES,
     ),
     Topic(
         "sim/camera/depth",
-        RawImage,
+        CompressedImage,
         15.0,
         "camera",
         L,
-        "Head camera metric depth, z along the optical axis.",
+        "Head camera depth, z along the optical axis: 16-bit PNG in millimetres (0: no reading), lossless.",
         max_payload_bytes=IMAGE_BYTES,
     ),
     Topic("sim/camera/info", CameraCalibration, 15.0, "camera", L, "Head camera intrinsics."),

@@ -18,7 +18,7 @@ import sys
 import time
 
 from schemas.base import Header
-from schemas.foxglove import RawImage
+from schemas.foxglove import CompressedImage
 from schemas.registry import topic
 from schemas.robot import BaseVelocity
 from services.bus import open_bus
@@ -45,12 +45,9 @@ def main(argv: list[str]) -> int:
             encode(
                 rgb,
                 rgb_key,
-                RawImage(
-                    **RawImage.stamp_fields(Header(stamp_ns=i * 66_000_000, frame_id="camera_optical", seq=i)),
-                    width=args.width,
-                    height=args.height,
-                    encoding="rgb8",
-                    step=step,
+                CompressedImage(  # the size of a raw frame: the recorder's bound is what is tested
+                    **CompressedImage.stamp_fields(Header(stamp_ns=i * 66_000_000, frame_id="camera_optical", seq=i)),
+                    format="jpeg",
                     data=pixels[: step * args.height],
                 ),
             )

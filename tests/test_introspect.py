@@ -13,7 +13,7 @@ import pytest
 from conftest import REPO, surrogate_command
 
 from schemas.base import Header, Time
-from schemas.foxglove import RawImage
+from schemas.foxglove import CompressedImage
 from schemas.robot import Clock
 from services.bus import open_bus
 from services.codec import encode
@@ -63,23 +63,14 @@ def test_no_data_elides_only_base64_fields() -> None:
     from schemas.registry import topic
 
     header = Header(stamp_ns=5, frame_id="cam")
-    image = RawImage(
-        header=header,
-        timestamp=Time.from_ns(5),
-        frame_id="cam",
-        width=4,
-        height=4,
-        encoding="mono8",
-        step=4,
-        data=bytes(16),
-    )
+    image = CompressedImage(header=header, timestamp=Time.from_ns(5), frame_id="cam", format="jpeg", data=bytes(16))
     key = f"{NS}/sim/camera/rgb"
     out, err = format_sample(
         key, encode(topic("sim/camera/rgb"), key, image), NS, raw=False, no_data=True, pretty=False
     )
     assert err is None and out is not None
     message = json.loads(out)["message"]
-    assert message["data"] == "<16 bytes elided>" and message["width"] == 4
+    assert message["data"] == "<16 bytes elided>" and message["format"] == "jpeg"
     assert elide({"data": [1, 2]}, {"data"}) == {"data": [1, 2]}  # EEG arrays are not base64: kept
 
 

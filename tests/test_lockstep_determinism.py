@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from ssvep_sessions import short_scenario
 
-from schemas.foxglove import RawImage
+from schemas.foxglove import CompressedImage
 from schemas.robot import JointCommand, JointState
 from services.experiments.harness import RunContext, RunSpec, read_recording, run_stack, service
 
@@ -57,7 +57,7 @@ def on_sim_time(recording: Path) -> dict[str, list[tuple[int, str]]]:
             out["joints"].append((m.header.stamp_ns, m.model_dump_json()))
         elif isinstance(m, JointCommand):
             out["commands"].append((m.header.stamp_ns, m.model_dump_json()))
-        elif isinstance(m, RawImage):
+        elif isinstance(m, CompressedImage):
             out[item.topic.rsplit("/", 1)[-1]].append((m.timestamp.to_ns(), hashlib.sha256(m.data).hexdigest()))
     return {k: sorted(v) for k, v in out.items()}
 

@@ -12,7 +12,7 @@ import pytest
 from mcap.reader import make_reader
 
 from schemas.base import Header, Message
-from schemas.foxglove import RawImage
+from schemas.foxglove import CompressedImage
 from schemas.registry import key_for
 from schemas.robot import Clock, JointState
 from services.memory_bus import MemoryBus
@@ -37,7 +37,7 @@ def joint_state(i: int) -> bytes:
 def image(i: int) -> bytes:
     header = Header(stamp_ns=7_000 + i, frame_id="camera_optical", seq=i)
     return (
-        RawImage(**RawImage.stamp_fields(header), width=4, height=2, encoding="rgb8", step=12, data=bytes(range(24)))
+        CompressedImage(**CompressedImage.stamp_fields(header), format="jpeg", data=bytes(range(24)))
         .model_dump_json()
         .encode()
     )
@@ -65,7 +65,7 @@ def test_every_sample_comes_back_with_schema_and_times(tmp_path: Path) -> None:
     assert [(m[0], m[5]) for m in messages] == [(k, p) for k, p, _ in samples]
     assert [m[2] for m in messages] == [t for _, _, t in samples]  # log time = receive time
     assert messages[3][3:5] == (1_003, 3)  # publish time = header stamp, sequence = header seq
-    assert {m[0]: m[1] for m in messages} == {JOINTS: "surrogate.JointState", CAMERA: "foxglove.RawImage"}
+    assert {m[0]: m[1] for m in messages} == {JOINTS: "surrogate.JointState", CAMERA: "foxglove.CompressedImage"}
     assert metadata[METADATA_NAME] == {"seed": "7"}
     assert json.loads(metadata["surrogate.recording_summary"]["per_key"]) == {JOINTS: 50, CAMERA: 1}
     with open(out, "rb") as stream:
@@ -74,7 +74,7 @@ def test_every_sample_comes_back_with_schema_and_times(tmp_path: Path) -> None:
     for channel in summary.channels.values():
         schema = summary.schemas[channel.schema_id]
         assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
-        model = JointState if channel.topic == JOINTS else RawImage
+        model = JointState if channel.topic == JOINTS else CompressedImage
         assert schema.data == json_schema_bytes(model)
 
 

@@ -196,7 +196,10 @@ def _all_message_types() -> list[type[Message]]:
 
 
 def _schema(model: type[Message]) -> dict[str, Any]:
-    return json.loads((REPO / export.JSON_DIR / f"{model.schema_name}.json").read_text())
+    """The exported schema of a registered model; a model no key carries now (``RawImage``, kept
+    for decoding older recordings) is not exported, so its schema comes from pydantic."""
+    path = REPO / export.JSON_DIR / f"{model.schema_name}.json"
+    return json.loads(path.read_text()) if path.exists() else model.model_json_schema()
 
 
 def test_every_registered_model_has_a_sample() -> None:

@@ -11,11 +11,12 @@ import numpy as np
 import pytest
 from conftest import REPO, surrogate_command
 
-from schemas.foxglove import CameraCalibration, PoseInFrame, RawImage
+from schemas.foxglove import CameraCalibration, CompressedImage, PoseInFrame
 from schemas.registry import key_for
 from schemas.robot import Clock, JointCommand, JointState, SimState, Wrench
 from services.bus import open_bus
 from services.config import BusConfig
+from services.image_codec import decode_depth_m, decode_rgb
 
 pytestmark = pytest.mark.slow
 
@@ -32,7 +33,7 @@ def wait_for(predicate, timeout_s: float, what: str) -> None:  # type: ignore[no
 def rgb_stamps_are_states(latest: dict[str, object]) -> bool:
     """Every frame is stamped with the sim time of the state it was rendered from (5 Hz grid)."""
     rgb = latest["rgb"]
-    return isinstance(rgb, RawImage) and (rgb.timestamp.to_ns() % 200_000_000) < 5_000_000
+    return isinstance(rgb, CompressedImage) and (rgb.timestamp.to_ns() % 200_000_000) < 5_000_000
 
 
 def test_sim_process_publishes_the_contract_and_survives_bad_commands(
@@ -85,9 +86,13 @@ def test_sim_process_publishes_the_contract_and_survives_bad_commands(
             assert isinstance(latest["wrench"], Wrench)
             assert isinstance(latest["truth"], PoseInFrame) and latest["truth"].frame_id == "world"
             rgb, depth, info = latest["rgb"], latest["depth"], latest["info"]
-            assert isinstance(rgb, RawImage) and (rgb.width, rgb.height, rgb.encoding) == (640, 480, "rgb8")
-            assert isinstance(depth, RawImage) and depth.encoding == "32FC1" and depth.frame_id == "head_camera_optical"
-            z = np.frombuffer(depth.data, "<f4").reshape(480, 640)
+            assert isinstance(rgb, CompressedImage) and rgb.format == "jpeg"
+            assert decode_rgb(rgb).shape == (480, 640, 3)
+            assert (
+                isinstance(depth, CompressedImage) and depth.format == "png" and depth.frame_id == "head_camera_optical"
+            )
+            z = decode_depth_m(depth)
+            assert z.shape == (480, 640)
             assert np.isfinite(z).all() and 0.05 < float(np.median(z)) < 10.0
             assert isinstance(info, CameraCalibration) and info.K[0] == pytest.approx(info.K[4])
 

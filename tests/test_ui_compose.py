@@ -97,7 +97,7 @@ def test_camera_images_convert_to_rgb() -> None:
     assert rgb_from_raw(raw("rgb8", bytes([1, 2, 3, 4, 5, 6]))).tolist() == [[[1, 2, 3], [4, 5, 6]]]
     assert rgb_from_raw(raw("bgr8", bytes([1, 2, 3, 4, 5, 6]))).tolist() == [[[3, 2, 1], [6, 5, 4]]]
     assert rgb_from_raw(raw("mono8", bytes([7, 9, 0, 0]), step=4)).tolist() == [[[7, 7, 7], [9, 9, 9]]]
-    with pytest.raises(CameraImageError, match="'16UC1' cannot be shown"):
+    with pytest.raises(CameraImageError, match="'16UC1' is not rgb8, bgr8 or mono8: it cannot be shown"):
         rgb_from_raw(raw("16UC1", bytes(4)))
 
 

@@ -13,9 +13,10 @@ import pytest
 
 from schemas.base import Header, Message
 from schemas.bci import StimulusSet
-from schemas.foxglove import CompressedImage, RawImage
+from schemas.foxglove import CompressedImage
 from schemas.planner import PlannerState
 from schemas.robot import Clock
+from services.image_codec import compressed_rgb
 from services.memory_bus import MemoryBus, MemoryNetwork
 from services.ui.config import UiConfig
 from services.ui.main import run
@@ -82,14 +83,7 @@ def test_draws_over_a_fresh_camera_image_and_falls_back_when_it_goes_stale(harne
     red[:, :, 0] = 200
     harness.publish(
         "sim/camera/rgb",
-        RawImage(
-            **RawImage.stamp_fields(header),
-            width=320,
-            height=240,  # type: ignore[arg-type]
-            encoding="rgb8",
-            step=960,
-            data=red.tobytes(),
-        ),
+        compressed_rgb(header, red),
     )
     harness.tick(0.3)
     time.sleep(0.05)

@@ -6,13 +6,15 @@ from __future__ import annotations
 
 import logging
 
+import cv2
 import numpy as np
 import pytest
 
 from schemas.base import Header, Time
-from schemas.foxglove import CameraCalibration, FrameTransform, FrameTransforms, RawImage
+from schemas.foxglove import CameraCalibration, CompressedImage, FrameTransform, FrameTransforms
 from schemas.robot import Odometry
 from schemas.vision import Detections, MemorisedObjects
+from services.image_codec import compressed_depth, compressed_rgb
 from services.memory_bus import MemoryBus
 from services.vision.frame_inputs import pose_matrix
 from services.vision.main import VisionConfig, VisionNode, wire_pose
@@ -42,8 +44,8 @@ class Camera:
         stamp: int,
         rgb: np.ndarray,
         depth: np.ndarray,
-        depth_encoding: str = "32FC1",
-        rgb_encoding: str = "rgb8",
+        rgb_payload: tuple[str, bytes] | None = None,
+        depth_payload: tuple[str, bytes] | None = None,
         info: bool = True,
     ) -> None:
         self.tf.publish(
@@ -65,18 +67,15 @@ class Camera:
                 header=self.odom.header(stamp, "odom"), pose=wire_pose(ODOM_FROM_BASE), linear_mps=0, angular_radps=0
             )
         )
-        h, w = rgb.shape[:2]
-        channels = 1 if rgb_encoding == "mono8" else 3
-        pixels = rgb[..., 0] if channels == 1 else rgb
-        for key, encoding, data, step in (
-            ("sim/camera/rgb", rgb_encoding, np.ascontiguousarray(pixels).tobytes(), channels * w),
-            ("sim/camera/depth", depth_encoding, np.ascontiguousarray(depth, "<f4").tobytes(), 4 * w),
-        ):
-            pub = self.pub[key]
+        spoilt = {"rgb": rgb_payload, "depth": depth_payload}
+        for part, image in (("rgb", rgb), ("depth", depth)):
+            pub = self.pub[f"sim/camera/{part}"]
             header = pub.header(stamp, "head_camera_optical")
-            pub.publish(
-                RawImage(**RawImage.stamp_fields(header), width=w, height=h, encoding=encoding, step=step, data=data)  # type: ignore[arg-type]
-            )
+            payload = spoilt[part]
+            if payload is None:  # what the camera publishes (services.image_codec)
+                pub.publish(compressed_rgb(header, image) if part == "rgb" else compressed_depth(header, image))
+            else:
+                pub.publish(CompressedImage(**CompressedImage.stamp_fields(header), format=payload[0], data=payload[1]))  # type: ignore[arg-type]
         if info:
             pub = self.pub["sim/camera/info"]
             header = pub.header(stamp, "head_camera_optical")
@@ -135,10 +134,10 @@ def test_marker_frames_give_detections_with_map_pose_and_a_memory_that_outlives_
     ("spoil", "reason"),
     [
         ("size", "but the calibration is for 640x480"),
-        ("mono", "must be rgb8, got mono8"),
-        ("nan", "NaN or infinite"),
+        ("garbage", "sim/camera/rgb: 6 bytes do not decode as jpeg"),
+        ("depth_8bit", "depth PNG must be single-channel 16-bit millimetres"),
         ("zeros", "no reading at all"),
-        ("depth_encoding", "must be 32FC1 [m] or 16UC1 [mm], got rgb8"),
+        ("depth_format", "depth image must be a 16-bit PNG, got format 'jpeg'"),
         ("no_info", "never completed (missing info)"),
         ("out_of_order", "out of order"),
     ],
@@ -153,16 +152,14 @@ def test_bad_frames_are_skipped_with_a_reason_and_give_no_detection(rig, caplog,
     with caplog.at_level(logging.WARNING, logger="surrogate.vision"):
         if spoil == "size":
             camera.frame(bad, rgb[:240, :320].copy(), depth[:240, :320].copy())
-        elif spoil == "mono":
-            camera.frame(bad, rgb, depth, rgb_encoding="mono8")
-        elif spoil == "nan":
-            spoilt = depth.copy()
-            spoilt[10:20, 10:20] = np.nan
-            camera.frame(bad, rgb, spoilt)
+        elif spoil == "garbage":
+            camera.frame(bad, rgb, depth, rgb_payload=("jpeg", b"\xff\xd8oops"))
+        elif spoil == "depth_8bit":
+            camera.frame(bad, rgb, depth, depth_payload=("png", cv2.imencode(".png", rgb[..., 0])[1].tobytes()))
         elif spoil == "zeros":
             camera.frame(bad, rgb, np.zeros_like(depth))
-        elif spoil == "depth_encoding":
-            camera.frame(bad, rgb, depth, depth_encoding="rgb8")  # 4 bytes a pixel is not rgb8's 3: refused or wrong
+        elif spoil == "depth_format":
+            camera.frame(bad, rgb, depth, depth_payload=("jpeg", cv2.imencode(".jpg", rgb)[1].tobytes()))
         elif spoil == "no_info":
             camera.frame(bad, rgb, depth, info=False)
         elif spoil == "out_of_order":

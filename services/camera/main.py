@@ -1,8 +1,10 @@
 """``surrogate camera``: the RGB-D head camera, rendered from ``sim/state`` in its own process.
 
 Subscribes ``sim/state`` (the simulator's full kinematic state, 15 Hz) and publishes
-``sim/camera/rgb`` (rgb8), ``sim/camera/depth`` (32FC1 metric z-depth [m]) and
-``sim/camera/info`` for every state on its period, stamped with the state's sim time, in the
+``sim/camera/rgb`` (JPEG, ``--jpeg-quality``), ``sim/camera/depth`` (z-depth as a lossless 16-bit
+PNG in millimetres) and ``sim/camera/info`` for every state on its period, as
+``foxglove.CompressedImage`` (encoded and decoded only by :mod:`services.image_codec`; compressing
+here rather than in the recorder is measured in docs/recording.md), stamped with the state's sim time, in the
 optical frame ``head_camera_optical`` (OpenCV: z forward, x right, y down). The sensor's noise
 (:mod:`services.camera.noise`: an Asus Xtion's depth noise, missing depth as 0, colour noise,
 motion blur from the head's velocity in the state) is on by default, seeded per frame by
@@ -29,9 +31,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede im
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from schemas.foxglove import CameraCalibration, RawImage
+from schemas.foxglove import CameraCalibration
 from schemas.robot import SimState
 from services.bus_api import Bus
+from services.image_codec import DEFAULT_JPEG_QUALITY, DEFAULT_PNG_LEVEL, compressed_depth, compressed_rgb
 from services.runtime import service_main
 from services.ticks import ticks
 
@@ -50,6 +53,12 @@ class CameraConfig(BaseModel):
         default=True, description="the sensor noise model (Asus Xtion: docs/vision.md); --no-noise: clean renders"
     )
     noise_seed: int = Field(default=0, ge=0, description="seed of the noise; each frame's from (seed, stamp)")
+    jpeg_quality: int = Field(
+        default=DEFAULT_JPEG_QUALITY, ge=1, le=100, description="JPEG quality of sim/camera/rgb (vision reads it)"
+    )
+    png_level: int = Field(
+        default=DEFAULT_PNG_LEVEL, ge=0, le=9, description="zlib level of the depth PNG (lossless at any level)"
+    )
     niceness: int = Field(
         default=5,
         ge=0,
@@ -116,22 +125,13 @@ class CameraNode:
         return True
 
     def publish(self, stamp_ns: int, rgb: np.ndarray, depth: np.ndarray) -> None:
+        """Publish one frame: ``rgb`` (H, W, 3) uint8, ``depth`` (H, W) [m] (0: no reading)."""
         k = self.renderer.intrinsics
         w, h = k.width, k.height
-        for name, encoding, pixels, step in (("rgb", "rgb8", rgb, 3 * w), ("depth", "32FC1", depth, 4 * w)):
-            pub = self._pub[name]
-            header = pub.header(stamp_ns, OPTICAL_FRAME)
-            data = np.ascontiguousarray(pixels, dtype=np.uint8 if encoding == "rgb8" else "<f4").tobytes()
-            pub.publish(
-                RawImage(
-                    **RawImage.stamp_fields(header),
-                    width=w,
-                    height=h,
-                    encoding=encoding,  # type: ignore[arg-type]
-                    step=step,
-                    data=data,
-                )
-            )
+        pub = self._pub["rgb"]
+        pub.publish(compressed_rgb(pub.header(stamp_ns, OPTICAL_FRAME), rgb, self.cfg.jpeg_quality))
+        pub = self._pub["depth"]
+        pub.publish(compressed_depth(pub.header(stamp_ns, OPTICAL_FRAME), depth, self.cfg.png_level))
         pub = self._pub["info"]
         header = pub.header(stamp_ns, OPTICAL_FRAME)
         pub.publish(

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from schemas.foxglove import CameraCalibration, FrameTransforms, RawImage
+from schemas.foxglove import CameraCalibration, CompressedImage, FrameTransforms, RawImage
 from schemas.registry import topic
 from schemas.robot import Odometry
 from services.experiments.harness import read_recording
@@ -71,7 +71,7 @@ def rerun(path: Path, scale: float = 1.03, yaw_bias_rad_per_m: float = 0.02) -> 
     """Drift [%] of SLAM and of the corrupted odometry alone over the recorded path."""
     odometry: list[Odometry] = []
     transforms: list[FrameTransforms] = []
-    depth: dict[int, RawImage] = {}
+    depth: dict[int, CompressedImage | RawImage] = {}
     info: dict[int, CameraCalibration] = {}
     truth_camera: list[tuple[int, np.ndarray]] = []
     truth_base: list[tuple[int, np.ndarray]] = []

@@ -7,6 +7,7 @@ fail validation are kept raw on ``<ns>/_invalid`` with the reason.
   surrogate record                                  # recordings/<ns>-<date>-<time>.mcap
   surrogate record --out run.mcap --split-size 500  # run_000.mcap, run_001.mcap, ... (MB)
   surrogate record --metadata seed=3 --metadata-file compose/drink.yaml
+  surrogate record --decimate 'sim/camera/*=5'      # camera keys at most 5 per second of sim time
   surrogate record --recover recordings/cut.mcap    # complete a file left by kill -9
 """
 
@@ -28,9 +29,11 @@ from services.bus_api import Bus, BusError
 from services.config import add_bus_arguments, bus_config_from_args
 from services.logs import setup_logging
 from services.recorder.backlog import DEFAULT_MAX_QUEUE_MB, Backlog
+from services.recorder.decimation import Decimator, check_pattern, parse_decimation
 from services.recorder.lockstep import RecorderLockstep
 from services.recorder.metadata import load_metadata_file, parse_pairs, recording_metadata
 from services.recorder.recover import EXIT_LOST_DATA, recover_command
+from services.recorder.size_report import SizeReport
 from services.recorder.writer import COMPRESSION, McapRecording, WriterSettings, part_path
 from services.runtime import Heartbeat, add_config_arguments, config_overrides, install_stop_signals
 from services.supervisor.orphan import watch_orphaning
@@ -74,12 +77,26 @@ class RecorderConfig(BaseModel):
         0.1, gt=0, description="in a lockstep run, answer a tick this often once it is written: the queue stays short"
     )
     metadata: dict[str, str] = Field(default_factory=dict, description="KEY=VALUE entries for the metadata record")
+    decimate: dict[str, float] = Field(
+        default_factory=dict, description="KEY_EXPR=HZ: record at most HZ messages per second of sim time on those keys"
+    )
+    size_report_s: float = Field(60.0, ge=0, description="log how much the file grew every S seconds (0: never)")
     metadata_file: str = Field("", description="JSON or YAML mapping added to the metadata record (stack, seeds)")
 
     @field_validator("metadata", mode="before")
     @classmethod
     def _parse_pairs(cls, value: object) -> object:
         return parse_pairs(value) if isinstance(value, list) else value
+
+    @field_validator("decimate", mode="before")
+    @classmethod
+    def _parse_decimation(cls, value: object) -> object:
+        if isinstance(value, list):
+            return parse_decimation(value)
+        if isinstance(value, dict):
+            for pattern in value:
+                check_pattern(pattern)
+        return value
 
     @field_validator("compression")
     @classmethod
@@ -143,7 +160,11 @@ def run(bus: Bus, cfg: RecorderConfig, stop: threading.Event, argv: list[str] | 
     """
     metadata = recording_metadata(bus.namespace, cfg.user_metadata(), argv)
     metadata["recorder_config"] = cfg.model_dump_json()
-    recording = McapRecording(cfg.output_path(bus.namespace), bus.namespace, metadata, cfg.settings())
+    decimator = Decimator(cfg.decimate, bus.namespace) if cfg.decimate else None
+    recording = McapRecording(
+        cfg.output_path(bus.namespace), bus.namespace, metadata, cfg.settings(), decimator=decimator
+    )
+    size_report = SizeReport(cfg.size_report_s)
     backlog = Backlog(int(cfg.max_queue_mb * 1e6), bus.namespace)
 
     def enqueue(key: str, payload: bytes) -> None:
@@ -166,6 +187,8 @@ def run(bus: Bus, cfg: RecorderConfig, stop: threading.Event, argv: list[str] | 
                 recording.write(sample.key, sample.payload, sample.receive_ns)
                 lockstep.written(sample.key, sample.payload)
             reporter.maybe_report()
+            if (growth := size_report.due(recording.size_bytes)) is not None:
+                log.info("%s", growth)
     finally:
         lockstep.close()
         cancel()
@@ -185,6 +208,13 @@ def run(bus: Bus, cfg: RecorderConfig, stop: threading.Event, argv: list[str] | 
             backlog.dropped_total,
             len(recording.counts.written) + len(recording.counts.invalid),
             ", ".join(map(str, paths)),
+        )
+        decimated = recording.counts.decimated
+        log.info(
+            "%s; %d messages left out by --decimate%s",
+            size_report.final(recording.size_bytes),
+            sum(decimated.values()),
+            f" ({', '.join(f'{k} {n}' for k, n in sorted(decimated.items()))})" if decimated else "",
         )
     return Recorded(paths, backlog.drops_snapshot())
 
@@ -227,6 +257,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_config_arguments(parser, RecorderConfig)
     parser.add_argument("--metadata", action="append", metavar="KEY=VALUE", help="metadata entry (repeatable)")
+    parser.add_argument(
+        "--decimate",
+        action="append",
+        metavar="KEY_EXPR=HZ",
+        help="record at most HZ messages per second of sim time on keys matching KEY_EXPR, e.g. 'sim/camera/*=5' "
+        "(repeatable; the first match applies; skipped messages are counted, not lost)",
+    )
     parser.add_argument(
         "--recover",
         type=Path,

@@ -29,6 +29,7 @@ from schemas.base import Message
 from services.codec import DecodeError, decode
 from services.recorder.channels import ChannelTable
 from services.recorder.compression import DEFAULT_ZSTD_LEVEL, set_zstd_level
+from services.recorder.decimation import Decimator
 from services.recorder.invalid import INVALID_CHANNEL, InvalidSample
 from services.recorder.metadata import METADATA_NAME, SUMMARY_NAME
 from services.subscription import RateLimitedLog
@@ -94,6 +95,8 @@ class Counts:
     dropped: Counter[str] = field(default_factory=Counter)
     """Key → samples the recorder's bounded queue dropped before they reached the writer (set
     by its owner, :func:`services.recorder.main.run`)."""
+    decimated: Counter[str] = field(default_factory=Counter)
+    """Key → valid samples left out on purpose by ``--decimate`` (not a loss)."""
 
 
 class _Part:
@@ -145,6 +148,7 @@ class McapRecording:
         settings: WriterSettings | None = None,
         monotonic: Callable[[], float] = time.monotonic,
         fsync: Callable[[int], None] = os.fsync,
+        decimator: Decimator | None = None,
     ) -> None:
         self.out = out
         self.namespace = namespace
@@ -154,6 +158,8 @@ class McapRecording:
         self.paths: list[Path] = []
         self._monotonic = monotonic
         self._fsync = fsync
+        self._decimator = decimator
+        self._closed_bytes = 0
         self._invalid_key = f"{namespace}/{INVALID_CHANNEL}"
         self._log_invalid = RateLimitedLog(log, logging.WARNING)
         self._part: _Part | None = None
@@ -189,8 +195,11 @@ class McapRecording:
                 exc.kind,
             )
             return False
-        info = part.channels.channel(key, decoded.topic.model, decoded.topic)
         stamp_ns, seq = _stamp(decoded.message, receive_ns)
+        if self._decimator is not None and not self._decimator.keep(key, stamp_ns):
+            self.counts.decimated[key] += 1
+            return True
+        info = part.channels.channel(key, decoded.topic.model, decoded.topic)
         part.writer.add_message(info.channel_id, receive_ns, payload, stamp_ns, seq)
         part.unflushed += 1
         part.counts[key] += 1
@@ -273,10 +282,12 @@ class McapRecording:
                 "max_lag_ns": str(c.max_lag_ns),
                 "dropped": str(sum(c.dropped.values())),
                 "dropped_per_key": _json(c.dropped),
+                "decimated_per_key": _json(c.decimated),
                 "closed_ns": str(time.time_ns()),
             },
             self._fsync if self.settings.fsync_every_s else None,
         )
+        self._closed_bytes += part.path.stat().st_size
 
     def close(self) -> list[Path]:
         """Finish the file (summary, indexes, footer); returns every part written."""
@@ -286,6 +297,11 @@ class McapRecording:
     @property
     def current_path(self) -> Path:
         return self.paths[-1]
+
+    @property
+    def size_bytes(self) -> int:
+        """Bytes handed to the OS so far, every part together."""
+        return self._closed_bytes + (self._part.size_bytes() if self._part is not None else 0)
 
 
 def _stamp(message: Message, receive_ns: int) -> tuple[int, int]:

@@ -1,29 +1,28 @@
-"""The robot camera image as the view's background: a ``RawImage`` to an RGB array."""
+"""The robot camera image as the view's background: a camera image message to an RGB array."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from schemas.foxglove import RawImage
+from schemas.foxglove import CompressedImage, RawImage
+from services.image_codec import ImageDecodeError, decode_rgb
 
 
 class CameraImageError(ValueError):
-    """A camera image the view cannot draw on (unsupported encoding)."""
+    """A camera image the view cannot draw on (unsupported encoding, undecodable bytes)."""
 
 
-def rgb_from_raw(image: RawImage) -> np.ndarray:
-    """``(height, width, 3)`` uint8 RGB from an ``rgb8`` / ``bgr8`` / ``mono8`` image (a copy)."""
-    rows = np.frombuffer(image.data, dtype=np.uint8).reshape(image.height, image.step)
-    if image.encoding == "rgb8":
-        return rows[:, : image.width * 3].reshape(image.height, image.width, 3).copy()
-    if image.encoding == "bgr8":
-        return rows[:, : image.width * 3].reshape(image.height, image.width, 3)[:, :, ::-1].copy()
-    if image.encoding == "mono8":
-        grey = rows[:, : image.width]
-        return np.repeat(grey[:, :, None], 3, axis=2)
-    raise CameraImageError(
-        f"camera image encoding {image.encoding!r} cannot be shown in the view; expected rgb8, bgr8 or mono8"
-    )
+def rgb_from_image(image: CompressedImage | RawImage) -> np.ndarray:
+    """``(height, width, 3)`` uint8 RGB (a copy) from ``sim/camera/rgb``: a JPEG / PNG
+    ``CompressedImage`` or an ``rgb8`` / ``bgr8`` / ``mono8`` ``RawImage``."""
+    try:
+        return decode_rgb(image)
+    except ImageDecodeError as exc:
+        raise CameraImageError(f"{exc}: it cannot be shown in the view") from exc
+
+
+rgb_from_raw = rgb_from_image
+"""The former name, for callers that pass a ``RawImage``."""
 
 
 def plain_background(width: int, height: int, grey_level: int = 48) -> np.ndarray:

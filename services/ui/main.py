@@ -100,7 +100,7 @@ def run(bus: Bus, cfg: UiConfig, stop: threading.Event) -> None:
             if now_ns >= next_view_ns:
                 latest = camera_sub.latest()
                 camera = latest.message if latest is not None else None
-                assert camera is None or isinstance(camera, RawImage)
+                assert camera is None or isinstance(camera, CompressedImage | RawImage)
                 with lock:
                     image = render(offer, camera, now_ns, cfg, note)
                 header = view_pub.header(now_ns, VIEW_FRAME)

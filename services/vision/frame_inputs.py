@@ -13,8 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from schemas.base import Pose
-from schemas.foxglove import CameraCalibration, FrameTransforms, RawImage
+from schemas.foxglove import CameraCalibration, CompressedImage, FrameTransforms, RawImage
 from schemas.robot import Odometry
+from services.image_codec import ImageDecodeError, decode_depth_m, decode_rgb
 from services.sim.camera import Intrinsics
 from services.vision.slam import se3
 
@@ -48,26 +49,31 @@ def intrinsics_from(info: CameraCalibration) -> Intrinsics | str:
     return Intrinsics(info.width, info.height, k[0], k[4], k[2], k[5])
 
 
-def rgb_from(image: RawImage, intrinsics: Intrinsics) -> np.ndarray | str:
-    if image.encoding != "rgb8":
-        return f"sim/camera/rgb must be rgb8, got {image.encoding}"
-    if (image.width, image.height) != (intrinsics.width, intrinsics.height):
-        return f"rgb image is {image.width}x{image.height} but the calibration is for {intrinsics.width}x{intrinsics.height}"
-    rows = np.frombuffer(image.data, np.uint8).reshape(image.height, image.step)
-    return rows[:, : 3 * image.width].reshape(image.height, image.width, 3)
+def rgb_from(image: CompressedImage | RawImage, intrinsics: Intrinsics) -> np.ndarray | str:
+    """(H, W, 3) uint8 RGB of ``sim/camera/rgb`` (decoded by :mod:`services.image_codec`)."""
+    try:
+        rgb = decode_rgb(image)
+    except ImageDecodeError as exc:
+        return f"sim/camera/rgb: {exc}"
+    if rgb.shape[:2] != (intrinsics.height, intrinsics.width):
+        return (
+            f"rgb image is {rgb.shape[1]}x{rgb.shape[0]} but the calibration is for "
+            f"{intrinsics.width}x{intrinsics.height}"
+        )
+    return rgb
 
 
-def depth_from(image: RawImage, intrinsics: Intrinsics) -> np.ndarray | str:
-    if (image.width, image.height) != (intrinsics.width, intrinsics.height):
-        return f"depth image is {image.width}x{image.height} but the calibration is for {intrinsics.width}x{intrinsics.height}"
-    if image.encoding == "32FC1":
-        rows = np.frombuffer(image.data, "<f4").reshape(image.height, image.step // 4)
-        depth = rows[:, : image.width].astype(np.float32)
-    elif image.encoding == "16UC1":
-        rows = np.frombuffer(image.data, "<u2").reshape(image.height, image.step // 2)
-        depth = rows[:, : image.width].astype(np.float32) * 1e-3
-    else:
-        return f"sim/camera/depth must be 32FC1 [m] or 16UC1 [mm], got {image.encoding}"
+def depth_from(image: CompressedImage | RawImage, intrinsics: Intrinsics) -> np.ndarray | str:
+    """(H, W) float32 depth [m] of ``sim/camera/depth`` (decoded by :mod:`services.image_codec`)."""
+    try:
+        depth = decode_depth_m(image)
+    except ImageDecodeError as exc:
+        return f"sim/camera/depth: {exc}"
+    if depth.shape != (intrinsics.height, intrinsics.width):
+        return (
+            f"depth image is {depth.shape[1]}x{depth.shape[0]} but the calibration is for "
+            f"{intrinsics.width}x{intrinsics.height}"
+        )
     if not np.all(np.isfinite(depth)):
         return "depth image has NaN or infinite values (this camera reports no reading as 0)"
     if (depth < 0).any():
@@ -91,7 +97,7 @@ class FrameMatcher:
         self._parts: dict[int, dict[str, object]] = {}
         self.last_stamp_ns = -1
 
-    def add(self, part: str, message: RawImage | CameraCalibration) -> str | None:
+    def add(self, part: str, message: CompressedImage | RawImage | CameraCalibration) -> str | None:
         """Store one part (``rgb``, ``depth`` or ``info``); returns a reason if it is refused."""
         stamp = message.header.stamp_ns
         if stamp <= self.last_stamp_ns:
@@ -130,7 +136,8 @@ class FrameMatcher:
 
 def decode_frame(stamp_ns: int, parts: dict[str, object]) -> RgbdFrame | str:
     info, rgb_msg, depth_msg = parts["info"], parts["rgb"], parts["depth"]
-    assert isinstance(info, CameraCalibration) and isinstance(rgb_msg, RawImage) and isinstance(depth_msg, RawImage)
+    images = CompressedImage | RawImage
+    assert isinstance(info, CameraCalibration) and isinstance(rgb_msg, images) and isinstance(depth_msg, images)
     intrinsics = intrinsics_from(info)
     if isinstance(intrinsics, str):
         return intrinsics

@@ -34,7 +34,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from schemas.base import Pose, Quaternion, Time, Vector3
-from schemas.foxglove import CameraCalibration, FrameTransforms, PoseInFrame, PosesInFrame, RawImage
+from schemas.foxglove import CameraCalibration, CompressedImage, FrameTransforms, PoseInFrame, PosesInFrame, RawImage
 from schemas.robot import Odometry
 from schemas.vision import Detection, Detections, MemorisedObject, MemorisedObjects
 from services.bus_api import Bus
@@ -111,7 +111,7 @@ class VisionNode:
             self.odometry.add_transforms(item.message)
         for part, sub in self.subs.items():
             for item in sub.drain():
-                assert isinstance(item.message, RawImage | CameraCalibration)
+                assert isinstance(item.message, CompressedImage | RawImage | CameraCalibration)
                 reason = self.matcher.add(part, item.message)
                 if reason is not None:
                     self._skip(reason)
