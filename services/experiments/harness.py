@@ -78,6 +78,8 @@ class RunSpec:
     wall_timeout_s: float = 3600.0
     lockstep: bool = True
     """Every service's bus in lockstep mode (``SURROGATE_LOCKSTEP=1``); the master needs ``--lockstep`` too."""
+    recorder_args: tuple[str, ...] = ()
+    """Extra ``surrogate record`` flags (``--decimate 'sim/camera/*=5'``); experiments record everything."""
 
     @property
     def run_dir(self) -> Path:
@@ -123,7 +125,7 @@ def build_stack(spec: RunSpec) -> Stack:
         stop_timeout_s=3,
     )
     recorder = ServiceSpec(
-        command=["surrogate", "record", "--out", str(spec.recording.resolve())],
+        command=["surrogate", "record", "--out", str(spec.recording.resolve()), *spec.recorder_args],
         depends_on=["router"],
         restart=NO_RESTART,
         stop_timeout_s=30,
