@@ -60,6 +60,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from mcap.reader import make_reader
 
+    from schemas.registry import topic
     from schemas.robot import Clock
     from services.experiments.harness import RunContext, RunSpec, read_recording, run_stack
     from services.supervisor.stack import load_stack, select
@@ -98,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"demo stack without {args.without or 'nothing'} in real time for {args.seconds:g} s ...", flush=True)
         outcome = run_stack(spec, measure, progress_every_s=10.0)
         clocks = [(r.log_time_ns, r.message.header.stamp_ns) for r in read_recording(outcome.recording, types=(Clock,))]  # type: ignore[attr-defined]
-        rgb_topic = "sim/camera/rgb"
+        rgb_topic = topic("sim/camera/rgb").name
         frames = sum(1 for _ in read_recording(outcome.recording, {rgb_topic}))
         with open(outcome.recording, "rb") as stream:
             reader = make_reader(stream)

@@ -6,8 +6,14 @@ pipeline with depth fusion (``marker``) and, as the baseline, without it (``mark
 with sub-pixel corners); seeded views without the marker count false detections. A second
 condition turns the head at ``--moving-radps`` during the exposure (motion blur).
 
+``--wire`` passes every noisy frame through what the camera publishes and vision decodes
+(``services.image_codec``: JPEG colour at ``--jpeg-quality``, 16-bit PNG millimetre depth, and
+the JSON of ``foxglove.CompressedImage``), so the figures are those of frames off the bus; without
+it the pipeline sees the noise model's arrays directly (as before the camera compressed).
+
     python benchmarks/vision_markers.py [--views 300] [--empty-views 100] [--seed 0]
         [--distance 0.8 1.3] [--bearing-deg 30] [--moving-radps 0.3] [--json PATH] [--png PATH]
+        [--wire [--jpeg-quality 90]]
 """
 
 from __future__ import annotations
@@ -15,10 +21,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+import numpy as np
+
+import services.vision.marker_evaluation as marker_evaluation
 from services.vision.marker_evaluation import MarkerEvaluationConfig, evaluate_markers
 from services.vision.marker_plot import plot_marker_errors
 
@@ -26,6 +36,22 @@ RESULTS = Path(__file__).resolve().parent / "results"
 DEFAULT_JSON = RESULTS / "vision_markers.json"
 DEFAULT_PNG = Path("out") / "vision_markers_error_vs_distance.png"
 TARGETS = {"median_mm": 5.0, "p95_mm": 5.0, "median_deg": 1.0, "p95_deg": 1.0}
+
+
+def through_the_wire(noise: Callable[..., tuple[np.ndarray, np.ndarray]], quality: int) -> Callable[..., object]:
+    """``noise`` followed by the camera's encoding and vision's decoding (a JSON round trip)."""
+    from schemas.base import Header
+    from schemas.foxglove import CompressedImage
+    from services.image_codec import compressed_depth, compressed_rgb, decode_depth_m, decode_rgb
+
+    def apply(*args: object, **kwargs: object) -> tuple[np.ndarray, np.ndarray]:
+        rgb, depth = noise(*args, **kwargs)
+        header = Header(stamp_ns=0, frame_id="head_camera_optical")
+        colour = CompressedImage.model_validate_json(compressed_rgb(header, rgb, quality).model_dump_json())
+        metric = CompressedImage.model_validate_json(compressed_depth(header, depth).model_dump_json())
+        return decode_rgb(colour), decode_depth_m(metric)
+
+    return apply
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -40,7 +66,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help=f"figures (default {DEFAULT_JSON})")
     parser.add_argument("--png", type=Path, default=DEFAULT_PNG, help=f"error against distance (default {DEFAULT_PNG})")
+    parser.add_argument("--wire", action="store_true", help="frames as the camera publishes them (see above)")
+    parser.add_argument("--jpeg-quality", type=int, default=90, help="JPEG quality with --wire")
     args = parser.parse_args(argv)
+    if args.wire:  # the evaluation calls the noise model by this name: wrap it
+        marker_evaluation.apply_camera_noise = through_the_wire(  # type: ignore[assignment]
+            marker_evaluation.apply_camera_noise, args.jpeg_quality
+        )
 
     still = evaluate_markers(
         MarkerEvaluationConfig(
@@ -70,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         conditions["marker_moving"] = figures["marker_moving"]
     figures["targets"] = TARGETS
     figures["seed"] = args.seed
+    figures["wire"] = {"jpeg_quality": args.jpeg_quality} if args.wire else None
     figures["conditions"] = {"distance_m": list(args.distance), "bearing_deg": args.bearing_deg}
     figures["seconds"] = round(still.seconds, 1)
 
