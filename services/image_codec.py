@@ -22,7 +22,11 @@ from schemas.foxglove import CompressedImage, RawImage
 
 DEFAULT_JPEG_QUALITY = 90
 DEFAULT_PNG_LEVEL = 1
-"""zlib level of depth PNGs: level 1 is ~1.6x faster than 3 for 8 % more bytes (measured)."""
+"""zlib level of depth PNGs. Measured on noisy 640x480 depth (benchmarks/frame_compression.py's
+frames): without PNG's row filters, level 1 gives 178 KB in 6.4 ms, against 205 KB in 10.9 ms
+with OpenCV's default adaptive filtering (the sensor's depth takes a few hundred distinct values,
+which zlib finds repeated as they are; a filter's differences hide them); level 3, 159 KB in 13 ms."""
+_PNG_NO_FILTER = [cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE] if hasattr(cv2, "IMWRITE_PNG_FILTER") else []
 MAX_DEPTH_MM = 65535
 """The largest depth a 16-bit millimetre image holds (65.5 m); farther readings are clipped."""
 
@@ -47,19 +51,21 @@ def encode_rgb_jpeg(rgb: np.ndarray, quality: int = DEFAULT_JPEG_QUALITY) -> byt
 def depth_to_mm(depth_m: np.ndarray) -> np.ndarray:
     """(H, W) uint16 millimetres of metric depth ``depth_m`` (H, W) [m]: rounded to the nearest
     millimetre, no reading (0, NaN, infinite, negative) as 0, beyond 65.535 m clipped."""
-    depth = np.asarray(depth_m, dtype=np.float64)
+    depth = np.asarray(depth_m, dtype=np.float32)
     if depth.ndim != 2:
         raise ValueError(f"depth image must be (H, W), got shape {depth.shape}")
-    valid = np.isfinite(depth) & (depth > 0)
-    mm = np.where(valid, np.rint(depth * 1000.0), 0.0)
-    return np.clip(mm, 0, MAX_DEPTH_MM).astype(np.uint16)
+    mm = depth * np.float32(1000.0)  # float32 throughout: ~3x faster than float64 on a frame
+    np.rint(mm, out=mm)
+    mm[~np.isfinite(mm) | (mm < 0)] = 0.0
+    np.minimum(mm, MAX_DEPTH_MM, out=mm)
+    return mm.astype(np.uint16)
 
 
 def encode_depth_png(depth_mm: np.ndarray, level: int = DEFAULT_PNG_LEVEL) -> bytes:
     """16-bit single-channel PNG bytes of ``depth_mm`` (H, W) uint16 [mm]; zlib ``level`` 0-9."""
     if depth_mm.ndim != 2 or depth_mm.dtype != np.uint16:
         raise ValueError(f"depth image must be (H, W) uint16 millimetres, got {depth_mm.shape} {depth_mm.dtype}")
-    ok, data = cv2.imencode(".png", depth_mm, [cv2.IMWRITE_PNG_COMPRESSION, level])
+    ok, data = cv2.imencode(".png", depth_mm, [cv2.IMWRITE_PNG_COMPRESSION, level, *_PNG_NO_FILTER])
     if not ok:
         raise ValueError("OpenCV could not encode the depth image as PNG")
     return data.tobytes()
