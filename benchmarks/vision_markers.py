@@ -38,8 +38,11 @@ DEFAULT_PNG = Path("out") / "vision_markers_error_vs_distance.png"
 TARGETS = {"median_mm": 5.0, "p95_mm": 5.0, "median_deg": 1.0, "p95_deg": 1.0}
 
 
-def through_the_wire(noise: Callable[..., tuple[np.ndarray, np.ndarray]], quality: int) -> Callable[..., object]:
-    """``noise`` followed by the camera's encoding and vision's decoding (a JSON round trip)."""
+def through_the_wire(
+    noise: Callable[..., tuple[np.ndarray, np.ndarray]], quality: int, parts: str = "both"
+) -> Callable[..., object]:
+    """``noise`` followed by the camera's encoding and vision's decoding (a JSON round trip) of
+    ``parts``: ``rgb``, ``depth`` or ``both``."""
     from schemas.base import Header
     from schemas.foxglove import CompressedImage
     from services.image_codec import compressed_depth, compressed_rgb, decode_depth_m, decode_rgb
@@ -49,7 +52,10 @@ def through_the_wire(noise: Callable[..., tuple[np.ndarray, np.ndarray]], qualit
         header = Header(stamp_ns=0, frame_id="head_camera_optical")
         colour = CompressedImage.model_validate_json(compressed_rgb(header, rgb, quality).model_dump_json())
         metric = CompressedImage.model_validate_json(compressed_depth(header, depth).model_dump_json())
-        return decode_rgb(colour), decode_depth_m(metric)
+        return (
+            decode_rgb(colour) if parts in ("rgb", "both") else rgb,
+            decode_depth_m(metric) if parts in ("depth", "both") else depth,
+        )
 
     return apply
 
@@ -68,10 +74,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--png", type=Path, default=DEFAULT_PNG, help=f"error against distance (default {DEFAULT_PNG})")
     parser.add_argument("--wire", action="store_true", help="frames as the camera publishes them (see above)")
     parser.add_argument("--jpeg-quality", type=int, default=90, help="JPEG quality with --wire")
+    parser.add_argument(
+        "--wire-parts", choices=["both", "rgb", "depth"], default="both", help="which images go through the wire"
+    )
     args = parser.parse_args(argv)
     if args.wire:  # the evaluation calls the noise model by this name: wrap it
         marker_evaluation.apply_camera_noise = through_the_wire(  # type: ignore[assignment]
-            marker_evaluation.apply_camera_noise, args.jpeg_quality
+            marker_evaluation.apply_camera_noise, args.jpeg_quality, args.wire_parts
         )
 
     still = evaluate_markers(
@@ -102,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         conditions["marker_moving"] = figures["marker_moving"]
     figures["targets"] = TARGETS
     figures["seed"] = args.seed
-    figures["wire"] = {"jpeg_quality": args.jpeg_quality} if args.wire else None
+    figures["wire"] = {"jpeg_quality": args.jpeg_quality, "parts": args.wire_parts} if args.wire else None
     figures["conditions"] = {"distance_m": list(args.distance), "bearing_deg": args.bearing_deg}
     figures["seconds"] = round(still.seconds, 1)
 

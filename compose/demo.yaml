@@ -18,9 +18,10 @@ services:
     stop_timeout_s: 3
   recorder:
     # camera frames recorded at 5 per second of sim time (rgb, depth and info on the same
-    # instants): ~1.5 MB/s for the whole stack instead of ~4 at 15 (docs/recording.md)
+    # instants), the HMD view at 2 (what it offered is in ui/stimuli): the whole stack records
+    # ~1.7 MB/s with the camera at its full 15 Hz (benchmarks/recording_size.py, docs/recording.md)
     command: [surrogate, record, --out, "${SURROGATE_RECORDING:-}", --directory, "${SURROGATE_RECORDINGS:-recordings}",
-              --metadata-file, "${SURROGATE_STACK_FILE}", --decimate, "sim/camera/*=5"]
+              --metadata-file, "${SURROGATE_STACK_FILE}", --decimate, "sim/camera/*=5", --decimate, "ui/view=2"]
     depends_on: [router]
     restart: {policy: on-failure, backoff_initial_s: 0.1, backoff_max_s: 2}
     stop_timeout_s: 10
