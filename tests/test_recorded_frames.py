@@ -25,14 +25,15 @@ from services.image_codec import compressed_depth, compressed_rgb, decode_depth_
 
 FRAMES = 15
 PERIOD_NS = 66_666_667  # 15 Hz of sim time
-K = np.array([[554.0, 0.0, 319.5], [0.0, 554.0, 239.5], [0.0, 0.0, 1.0]])
+W, H = 320, 240  # half the camera's size: the codec does not care, the noise model is 4x faster
+K = np.array([[277.0, 0.0, 159.5], [0.0, 277.0, 119.5], [0.0, 0.0, 1.0]])
 
 
 def scene(index: int) -> tuple[np.ndarray, np.ndarray]:
-    """A textured 640x480 view of a slanted wall, through the camera's noise model (seeded)."""
-    yy, xx = np.mgrid[0:480, 0:640]
+    """A textured view of a slanted wall, through the camera's noise model (seeded)."""
+    yy, xx = np.mgrid[0:H, 0:W]
     rgb = np.stack([(xx + 7 * index) % 256, yy % 256, (xx // 8 + yy // 8) % 2 * 200], -1).astype(np.uint8)
-    depth = (0.8 + 0.002 * xx + 0.001 * yy + 0.01 * index).astype(np.float32)
+    depth = (0.8 + 0.004 * xx + 0.002 * yy + 0.01 * index).astype(np.float32)
     return apply_camera_noise(rgb, depth, K, (index + 1) * PERIOD_NS, CameraNoiseConfig(seed=3), None)
 
 
@@ -65,10 +66,10 @@ def test_recorded_depth_equals_the_published_depth_to_the_millimetre(
                     "depth": compressed_depth(pubs["depth"].header(stamp, "head_camera_optical"), depth),
                     "info": CameraCalibration(
                         **CameraCalibration.stamp_fields(Header(stamp_ns=stamp, frame_id="head_camera_optical")),
-                        width=640,
-                        height=480,
+                        width=W,
+                        height=H,
                         K=K.ravel().tolist(),
-                        P=[554.0, 0.0, 319.5, 0.0, 0.0, 554.0, 239.5, 0.0, 0.0, 0.0, 1.0, 0.0],
+                        P=[277.0, 0.0, 159.5, 0.0, 0.0, 277.0, 119.5, 0.0, 0.0, 0.0, 1.0, 0.0],
                     ),
                 }
                 for part, message in messages.items():
