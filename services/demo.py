@@ -96,7 +96,7 @@ def render(summary: dict[str, Any]) -> str:
             "",
             "Open it in Foxglove: Open local file... (or drag the file onto the window) and pick",
             f"  {path}",
-            "Images and frames use Foxglove's schemas (foxglove.RawImage, ...), so Image and 3D panels show them.",
+            "Images and frames use Foxglove's schemas (foxglove.CompressedImage, ...), so Image and 3D panels show them.",
             f"Replay it onto the bus: surrogate replay {path}",
         ]
     )

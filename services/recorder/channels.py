@@ -1,6 +1,6 @@
 """One MCAP channel per key, each carrying its message type's JSON Schema.
 
-Schemas use the ``jsonschema`` encoding and the model's ``schema_name`` (``foxglove.RawImage``
+Schemas use the ``jsonschema`` encoding and the model's ``schema_name`` (``foxglove.CompressedImage``
 ...), so Foxglove decodes the JSON messages and shows its well-known types as pictures.
 """
 

@@ -5,6 +5,8 @@ time [ns since the Unix epoch], ``publish_time`` the header's sim-time stamp [ns
 the header's ``seq`` (mod 2³²). A sample that fails validation (unknown key, malformed JSON,
 wrong type, missing field, non-finite number, oversized payload) goes to ``<ns>/_invalid`` as an
 :class:`~services.recorder.invalid.InvalidSample` with the reason; nothing received is dropped.
+Valid samples a :class:`~services.recorder.decimation.Decimator` leaves out (``--decimate``) are
+counted per key in ``Counts.decimated`` and the summary's ``decimated_per_key``.
 
 Crash safety: the chunk in progress is closed and handed to the OS at least every
 ``flush_period_s``, so a ``kill -9`` loses at most that much traffic; the complete chunks on disk
