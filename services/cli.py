@@ -19,8 +19,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "echo": ("services.introspect.echo", "print the messages on a key"),
     "probe": ("services.introspect.probe", "a minimal service: liveliness token and heartbeat only"),
     "schemas": ("schemas.export", "export JSON Schemas and docs/topics.md from the registry"),
+    "export": ("services.export.main", "write a recording's data in another format (`export eeg` -> EDF+)"),
     "demo": ("services.demo", "the README's main job"),
     "acl": ("services.acl.main", "generate router access control, credentials and TLS certificates"),
+    "foxglove": ("services.foxglove.main", "watch the live bus in Foxglove (WebSocket bridge, URDF, layout)"),
     # simulation
     "sim": ("services.sim.main", "the MuJoCo simulator service (and `sim snapshot`)"),
     "camera": ("services.camera.main", "render the RGB-D head camera from the sim's state"),
@@ -28,8 +30,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
     # BCI
     "eeg": ("services.eeg.main", "synthesise 8-channel EEG from what the user attends"),
     "ssvep": ("services.ssvep.main", "decode SSVEP from EEG into intents"),
+    "lsl-out": ("services.lsl.out", "publish the bus's EEG, stimuli, attention and intents as LSL streams"),
     "ui": ("services.ui.main", "the HMD view and the stimuli on offer (and `ui snapshot`)"),
     "user": ("services.user.main", "the simulated user following a scenario script"),
+    "cue-block": ("services.ui.cue_block", "the HMD of a calibration block: stimuli and cues (in place of ui)"),
+    "cue-follower": ("services.user.cue_follower", "the simulated user of a calibration block (in place of user)"),
     "limb": ("services.limbs.main", "one limb controller (eyes, head, torso, arm) at 200 Hz"),
     "experiment": ("services.experiments.main", "run an experiment and write its report"),
 }
