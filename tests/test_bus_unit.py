@@ -9,7 +9,7 @@ import threading
 import pytest
 
 from schemas.base import Header, Message
-from schemas.foxglove import RawImage
+from schemas.foxglove import CompressedImage
 from schemas.registry import QueuePolicy, key_for, topic
 from schemas.robot import BaseVelocity, Clock, JointCommand, JointState
 from services.codec import DecodeError, EncodeError, decode, encode
@@ -72,12 +72,9 @@ def test_decode_still_runs_the_models_checks_and_encode_writes_what_model_dump_j
     """The codec calls pydantic's validator directly (no wrapper): every check of the model still
     runs, its own validators too; and it writes what ``model_dump_json`` writes."""
     image_key = key_for("sim/camera/rgb")
-    image = RawImage(
-        **RawImage.stamp_fields(Header(stamp_ns=3, frame_id="camera_optical")),
-        width=2,
-        height=1,
-        encoding="rgb8",
-        step=6,
+    image = CompressedImage(  # sim/camera/rgb's type since the camera compresses its frames
+        **CompressedImage.stamp_fields(Header(stamp_ns=3, frame_id="camera_optical")),
+        format="jpeg",
         data=bytes(range(6)),
     )
     state = JointState(header=Header(stamp_ns=5), name=["a", "b"], position=[0.1, -2.5e-7], velocity=[1.0, 2.0])
@@ -85,9 +82,9 @@ def test_decode_still_runs_the_models_checks_and_encode_writes_what_model_dump_j
         payload = encode(t, key, message)
         assert payload == message.model_dump_json().encode()
         assert decode(key, payload, NS).message == message
-    short = image.model_dump_json().replace('"step":6', '"step":7').encode()
-    with pytest.raises(DecodeError, match="expected step\\*height"):
-        decode(image_key, short, NS)
+    skewed = image.model_dump_json().replace('"stamp_ns":3', '"stamp_ns":4').encode()  # the model's own validator
+    with pytest.raises(DecodeError, match=r"disagrees with header\.stamp_ns"):
+        decode(image_key, skewed, NS)
     with pytest.raises(DecodeError, match="names but"):
         decode(JOINTS, b'{"header": {"stamp_ns": 1}, "name": ["a"], "position": []}', NS)
 
