@@ -85,14 +85,21 @@ class _Probation:
 class Delivery:
     """The inbox and the thread that empties it (``threaded=False``: deliver in the caller's thread,
     as the in-memory bus does for unit tests). ``inline=False`` never feeds on the receive thread;
-    ``inline_callbacks=False`` feeds only queue subscriptions there. The inbox is a C
+    ``inline_callbacks=False`` feeds only queue subscriptions there; ``inline_budget_ns`` is the
+    run time past which a callback goes back to the delivery thread. The inbox is a C
     ``SimpleQueue``: the receive thread's put and the delivery thread's wake-up are as cheap as
     Python allows."""
 
     def __init__(
-        self, name: str = "delivery", threaded: bool = True, inline: bool = True, inline_callbacks: bool = True
+        self,
+        name: str = "delivery",
+        threaded: bool = True,
+        inline: bool = True,
+        inline_callbacks: bool = True,
+        inline_budget_ns: int = INLINE_BUDGET_NS,
     ) -> None:
         self.threaded = threaded
+        self.inline_budget_ns = inline_budget_ns
         self.inline = inline
         self.inline_callbacks = inline_callbacks
         self._lock = threading.Lock()
@@ -182,7 +189,7 @@ class Delivery:
         probation = self._probation.get(id(sub))
         if probation is None:
             probation = self._probation[id(sub)] = _Probation()
-        if took_ns > INLINE_BUDGET_NS:
+        if took_ns > self.inline_budget_ns:
             if inline or probation.left == 0:
                 probation.length = min(2 * probation.length, MAX_PROBATION_SAMPLES)
                 log.debug(

@@ -87,7 +87,9 @@ def test_arrival_order_holds_when_feeds_switch_between_inline_and_the_thread() -
 
 
 def test_a_callback_runs_inline_only_after_its_probation_and_goes_back_when_slow() -> None:
-    delivery = Delivery()
+    # A budget no descheduling on a loaded machine reaches, and an overrun far past it: the test
+    # judges the probation logic, not this machine's scheduling.
+    delivery = Delivery(inline_budget_ns=200_000_000)
     ran_on: list[str] = []
     slow = threading.Event()
 
@@ -95,7 +97,7 @@ def test_a_callback_runs_inline_only_after_its_probation_and_goes_back_when_slow
         ran_on.append(threading.current_thread().name)
         if slow.is_set():
             slow.clear()
-            time.sleep(0.005)
+            time.sleep(0.5)
 
     sub = Subscription(BASE, NS, QueuePolicy.LOSSLESS, callback=callback)
 
