@@ -108,6 +108,8 @@ def record_block(seed: int, endpoint: str, run_dir: Path, via_lsl: bool, pace: f
                 pub.publish(Clock(header=pub.header(now), real_time_factor=pace))
             time.sleep(0.01 / pace)
 
+    clock_thread = threading.Thread(target=run_clock, daemon=True)
+
     def wait_alive(on_bus, names: set[str], tick=None) -> None:  # type: ignore[no-untyped-def]
         deadline = time.monotonic() + 90
         while not names <= on_bus.alive_services():
@@ -127,7 +129,7 @@ def record_block(seed: int, endpoint: str, run_dir: Path, via_lsl: bool, pace: f
             start(name, args)
         wait_alive(bus, set(main))
         time.sleep(1.0)  # the recorder's subscriptions
-        threading.Thread(target=run_clock, daemon=True).start()
+        clock_thread.start()
         deadline = time.monotonic() + 60 + 3 * 200 / pace
         while not any(c.trial == n_trials for c in cues):
             if time.monotonic() > deadline or any(p.poll() is not None for p in procs):
@@ -136,6 +138,8 @@ def record_block(seed: int, endpoint: str, run_dir: Path, via_lsl: bool, pace: f
         time.sleep(0.5)
     finally:
         stop.set()
+        if clock_thread.is_alive():  # no publishing while the bus closes
+            clock_thread.join(timeout=5)
         for sub in subs:
             sub.close()
         bus.close()
@@ -152,12 +156,13 @@ def record_block(seed: int, endpoint: str, run_dir: Path, via_lsl: bool, pace: f
     return recording
 
 
-def calibrate(seed: int, path: str, run_dir: Path, endpoint: str, pace: float) -> tuple[Path, str]:
+def calibrate(seed: int, path: str, run_dir: Path, pace: float) -> tuple[Path, str]:
     """The model of one calibration path; returns it and the fit's report line."""
     model = run_dir / f"tdca_{path}_{seed}.npz"
     source = ["--subject-seed", str(seed)]
     if path != "in-process":
-        source = ["--from", str(record_block(seed, endpoint, run_dir, path == "lsl", pace))]
+        with router() as endpoint:  # a router of the block's own
+            source = ["--from", str(record_block(seed, endpoint, run_dir, path == "lsl", pace))]
     args = ["ssvep", "calibrate", *source, "--method", "tdca", "--window-s", str(WINDOW_S), "--out", str(model)]
     done = subprocess.run(surrogate(*args), cwd=REPO, capture_output=True, text=True, timeout=600)
     if done.returncode != 0:
@@ -222,20 +227,19 @@ def main(argv: list[str] | None = None) -> int:
     print(f"seeds {seeds}, paths {paths}, window {WINDOW_S} s, work dir {run_dir}", flush=True)
     results: list[dict[str, object]] = []
     rows: list[list[str]] = []
-    with router() as endpoint:
-        for seed in seeds:
-            for path in paths:
-                started = time.monotonic()
-                print(f"seed {seed}, {path}: calibrating ...", flush=True)
-                model, fit_line = calibrate(seed, path, run_dir, endpoint, args.pace)
-                print(f"  {fit_line}\n  closed loop ...", flush=True)
-                figures = closed_loop(seed, model, run_dir)
-                results.append({"seed": seed, "calibration": path, "fit": fit_line, **figures})
-                rows.append(row(seed, path, figures))
-                print(f"  {' | '.join(rows[-1][2:])}  ({time.monotonic() - started:.0f} s)", flush=True)
-                out = {"window_s": WINDOW_S, "trials_per_class": TRIALS_PER_CLASS, "results": results}
-                Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-                Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+    for seed in seeds:
+        for path in paths:
+            started = time.monotonic()
+            print(f"seed {seed}, {path}: calibrating ...", flush=True)
+            model, fit_line = calibrate(seed, path, run_dir, args.pace)
+            print(f"  {fit_line}\n  closed loop ...", flush=True)
+            figures = closed_loop(seed, model, run_dir)
+            results.append({"seed": seed, "calibration": path, "fit": fit_line, **figures})
+            rows.append(row(seed, path, figures))
+            print(f"  {' | '.join(rows[-1][2:])}  ({time.monotonic() - started:.0f} s)", flush=True)
+            out = {"window_s": WINDOW_S, "trials_per_class": TRIALS_PER_CLASS, "results": results}
+            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
     print("\n" + table(rows, HEADER))
     print(f"\nwrote {args.json}")
     return 0
