@@ -189,7 +189,7 @@ def closed_loop(seed: int, model: Path, run_dir: Path) -> dict[str, object]:
     return {k: online.get(k, session.get(k)) for k in keys}
 
 
-def row(seed: int, path: str, f: dict[str, object]) -> list[str]:
+def row(seed: int | str, path: str, f: dict[str, object]) -> list[str]:
     delay = f["median_delay_s"]
     return [
         str(seed),
@@ -201,6 +201,24 @@ def row(seed: int, path: str, f: dict[str, object]) -> list[str]:
     ]
 
 
+def pooled(results: list[dict[str, object]], path: str) -> dict[str, object]:
+    """One path's sessions pooled over commands and rest (as ``experiment bci --online-seeds``)."""
+    mine = [r for r in results if r["calibration"] == path]
+    total = {k: sum(int(r[k]) for r in mine) for k in COUNTS}  # type: ignore[call-overload]
+    rest = sum(float(r["rest_minutes"]) for r in mine)  # type: ignore[arg-type]
+    delays = sorted(float(r["median_delay_s"]) for r in mine if r["median_delay_s"] is not None)  # type: ignore[arg-type]
+    return {
+        **total,
+        "rest_minutes": rest,
+        "recognised_within_2_5s": total["n_recognised_within"] / max(total["n_commands"], 1),
+        "false_activations_per_min": total["n_false_activations"] / rest if rest else 0.0,
+        "wrong_command_rate": total["n_wrong"] / max(total["n_intents_during_commands"], 1),
+        "median_delay_s": delays[len(delays) // 2] if delays else None,  # median of the sessions' medians
+        "seeds": [r["seed"] for r in mine],
+    }
+
+
+COUNTS = ("n_commands", "n_recognised_within", "n_false_activations", "n_wrong", "n_intents_during_commands")
 HEADER = ["seed", "calibration", "within 2.5 s", "false act./min", "wrong", "median delay"]
 
 
@@ -240,6 +258,10 @@ def main(argv: list[str] | None = None) -> int:
             out = {"window_s": WINDOW_S, "trials_per_class": TRIALS_PER_CLASS, "results": results}
             Path(args.json).parent.mkdir(parents=True, exist_ok=True)
             Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
+    pools = {path: pooled(results, path) for path in paths}
+    rows += [row("pooled", path, figures) for path, figures in pools.items()]
+    out = {"window_s": WINDOW_S, "trials_per_class": TRIALS_PER_CLASS, "results": results, "pooled": pools}
+    Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
     print("\n" + table(rows, HEADER))
     print(f"\nwrote {args.json}")
     return 0
