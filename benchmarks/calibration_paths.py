@@ -201,12 +201,12 @@ def row(seed: int | str, path: str, f: dict[str, object]) -> list[str]:
     ]
 
 
-def pooled(results: list[dict[str, object]], path: str) -> dict[str, object]:
+def pooled(results: list[dict[str, Any]], path: str) -> dict[str, Any]:
     """One path's sessions pooled over commands and rest (as ``experiment bci --online-seeds``)."""
     mine = [r for r in results if r["calibration"] == path]
-    total = {k: sum(int(r[k]) for r in mine) for k in COUNTS}  # type: ignore[call-overload]
-    rest = sum(float(r["rest_minutes"]) for r in mine)  # type: ignore[arg-type]
-    delays = sorted(float(r["median_delay_s"]) for r in mine if r["median_delay_s"] is not None)  # type: ignore[arg-type]
+    total = {k: sum(int(r[k]) for r in mine) for k in COUNTS}
+    rest = sum(float(r["rest_minutes"]) for r in mine)
+    delays = sorted(float(r["median_delay_s"]) for r in mine if r["median_delay_s"] is not None)
     return {
         **total,
         "rest_minutes": rest,
@@ -243,7 +243,7 @@ def main(argv: list[str] | None = None) -> int:
     run_dir.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("SURROGATE_LOG", "WARNING")
     print(f"seeds {seeds}, paths {paths}, window {WINDOW_S} s, work dir {run_dir}", flush=True)
-    results: list[dict[str, object]] = []
+    results: list[dict[str, Any]] = []
     rows: list[list[str]] = []
     for seed in seeds:
         for path in paths:
