@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -213,7 +214,7 @@ def pooled(results: list[dict[str, Any]], path: str) -> dict[str, Any]:
         "recognised_within_2_5s": total["n_recognised_within"] / max(total["n_commands"], 1),
         "false_activations_per_min": total["n_false_activations"] / rest if rest else 0.0,
         "wrong_command_rate": total["n_wrong"] / max(total["n_intents_during_commands"], 1),
-        "median_delay_s": delays[len(delays) // 2] if delays else None,  # median of the sessions' medians
+        "median_delay_s": statistics.median(delays) if delays else None,  # median of the sessions' medians
         "seeds": [r["seed"] for r in mine],
     }
 
