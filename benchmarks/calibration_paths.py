@@ -39,6 +39,7 @@ from _bus_harness import REPO, RESULTS, child_env, router, surrogate, table  # n
 
 from schemas.base import Message  # noqa: E402
 from schemas.bci import CalibrationCue  # noqa: E402
+from schemas.registry import topic  # noqa: E402
 from schemas.robot import Clock  # noqa: E402
 from services.bus import open_bus  # noqa: E402
 from services.config import BusConfig  # noqa: E402
@@ -96,7 +97,7 @@ def record_block(seed: int, endpoint: str, run_dir: Path, via_lsl: bool, pace: f
     subs = [bus.subscribe("ui/cue", callback=keep_cue)]
     clocks = [bus.publisher("sim/clock")]
     if amp_bus is not None:  # the amplifier's synthesizer sees what the user sees: relay stimuli, attention
-        for key in ("ui/stimuli", "user/attention"):
+        for key in (topic("ui/stimuli").name, topic("user/attention").name):
             subs.append(bus.subscribe(key, callback=relay_to(amp_bus.publisher(key))))
         clocks.append(amp_bus.publisher("sim/clock"))
     stop = threading.Event()
