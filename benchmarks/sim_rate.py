@@ -24,36 +24,37 @@ On the wire (real router, every part its own process):
   command waited up to 65 ms);
 - ``stalled_camera_subscriber``: the same with one more subscriber to the camera keys that is
   stopped (SIGSTOP) for the whole run: joint-state rate and gap p99 against the run without;
+- ``late_tick_breakdown``: the sim's own record of that controller run (``surrogate sim
+  --tick-timing-out``): per state period how late the loop woke against its deadline and how much
+  of it was run-queue wait (runnable, another process on the CPU), drain, physics and publish time,
+  for the periods whose joint states left late (gap above 7.5 ms) against the median period;
+- ``baseline`` (with ``--baseline``): the same real-time runs, alternated with these, under the
+  loop's scheduling before this change (camera niceness 5 and normal policy, the kernel's time
+  slice, no answer window): a same-run comparison on a loaded machine;
 - ``lockstep_rtf``: sim seconds per wall second of ``sim --lockstep --rtf 0`` with four stand-in
   200 Hz controllers answering every tick (camera off), and ``lockstep_rtf_camera`` with the
   camera as a fifth participant.
 
-    python benchmarks/sim_rate.py [--seconds 5] [--wire-seconds 10] [--json PATH]
+    python benchmarks/sim_rate.py [--seconds 5] [--wire-seconds 10] [--baseline] [--wire-only] [--json PATH]
 """
 
 from __future__ import annotations
 
 import argparse
-import itertools
-import json
 import os
-import signal
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from _bus_harness import REPO, RESULTS, child_env, router, surrogate, write_json
+from _bus_harness import RESULTS, write_json
+from _sim_wire import BASELINE_CAMERA_ARGS, BASELINE_SIM_ARGS, lockstep_run, real_time_run
 
 DEFAULT_JSON = RESULTS / "sim_rate.json"
-CONTROLLERS = ("head", "torso", "left_arm", "right_arm")
 
 
 # -- one process ------------------------------------------------------------------------------------
@@ -117,135 +118,36 @@ def camera_fps(frames: int) -> float:
     return frames / elapsed
 
 
-# -- on the wire -----------------------------------------------------------------------------------
-@contextmanager
-def processes(
-    endpoint: str, commands: dict[str, list[str]], log_dir: Path, env: dict[str, str]
-) -> Iterator[dict[str, subprocess.Popen[bytes]]]:
-    procs = {}
-    try:
-        for name, argv in commands.items():
-            with open(log_dir / f"{name}.log", "wb") as out:
-                procs[name] = subprocess.Popen(argv, cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT)
-        yield procs
-    finally:
-        for proc in reversed(list(procs.values())):
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGCONT)
-                proc.terminate()
-        for proc in procs.values():
-            try:
-                proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+GAP_KEYS = ("joint_state_gap_ms_p50", "joint_state_gap_ms_p99", "joint_state_gap_ms_max", "joint_state_rate_hz")
+COMMAND_KEYS = ("command_applied_next_tick", "command_applied_first_step_after_arrival", "command_lag_steps")
 
 
-def probe(out: Path, seconds: float) -> None:
-    """A subscriber process: wall receive times [ns] of joint states for ``seconds`` after the first."""
-    import gc
-
-    from services.bus import open_bus
-    from services.config import BusConfig
-
-    arrivals: list[int] = []
-    gc.freeze()  # a measuring instrument: no full collections in the middle of the run
-    with open_bus(BusConfig(connect=(os.environ["SURROGATE_CONNECT"],), wait_for_router_s=30)) as bus:
-        sub = bus.subscribe("sim/joint_states", callback=lambda item: arrivals.append(item.receive_ns))
-        undeclare = bus.declare_alive("bench_probe")
-        deadline = time.monotonic() + 120
-        while not arrivals and time.monotonic() < deadline:
-            time.sleep(0.01)
-        time.sleep(seconds)
-        sub.close()
-        undeclare()
-    out.write_text(json.dumps(arrivals))
+def in_process(args: argparse.Namespace) -> tuple[dict[str, float], dict[str, list[float]]]:
+    runs: dict[str, list[float]] = {"physics_rtf": [], "publish_rtf": [], "camera_fps": [], "full_rtf": []}
+    for i in range(args.repeats):
+        print(f"in-process figures, run {i + 1}/{args.repeats} ...", flush=True)
+        runs["physics_rtf"].append(physics_rtf(args.seconds))
+        runs["publish_rtf"].append(loop_rtf(args.seconds, render=False))
+        runs["camera_fps"].append(camera_fps(args.frames))
+        runs["full_rtf"].append(loop_rtf(min(args.seconds, 2.0), render=True))
+    return {k: round(statistics.median(v), 3) for k, v in runs.items()}, runs
 
 
-def stalled() -> None:
-    """A subscriber to the camera keys; the benchmark stops it with SIGSTOP once it is up."""
-    from services.bus import open_bus
-    from services.config import BusConfig
-
-    with open_bus(BusConfig(connect=(os.environ["SURROGATE_CONNECT"],), wait_for_router_s=30)) as bus:
-        subs = [bus.subscribe("sim/camera/rgb"), bus.subscribe("sim/camera/depth")]
-        undeclare = bus.declare_alive("bench_stalled")
-        signal.sigwait([signal.SIGTERM])
-        undeclare()
-        for sub in subs:
-            sub.close()
-
-
-def wait_for_token(endpoint: str, name: str, timeout_s: float = 120.0) -> None:
-    from services.bus import open_bus
-    from services.config import BusConfig
-
-    with open_bus(BusConfig(connect=(endpoint,), wait_for_router_s=30)) as bus:
-        deadline = time.monotonic() + timeout_s
-        while name not in bus.alive_services(timeout=0.5):
-            if time.monotonic() > deadline:
-                raise RuntimeError(f"{name} did not come up")
-
-
-def real_time_run(seconds: float, stall: bool, tmp: Path, controller: bool = True) -> dict[str, float]:
-    """Sim at rtf 1, camera on, a probe, and a stand-in controller (and a stopped camera subscriber)."""
-    with router() as endpoint:
-        env = child_env(endpoint)
-        stats = tmp / f"sim_stats_{stall}_{controller}.json"
-        arrivals = tmp / f"arrivals_{stall}_{controller}.json"
-        me = [sys.executable, str(Path(__file__).resolve())]
-        commands = {"camera": surrogate("camera")}
-        if controller:
-            commands["standin"] = [sys.executable, "-m", "services.experiments.standin_controller", "--group", "head"]
-        if stall:
-            commands["stalled"] = [*me, "--role", "stalled"]
-        with processes(endpoint, commands, tmp, env) as procs:
-            if stall:
-                wait_for_token(endpoint, "bench_stalled")
-                procs["stalled"].send_signal(signal.SIGSTOP)
-            wait_for_token(endpoint, "camera")
-            if controller:
-                wait_for_token(endpoint, "standin_head")
-            sim = surrogate("sim", "--rtf", "1", "--duration-s", str(seconds + 8), "--stats-out", str(stats))
-            with processes(endpoint, {"sim": sim, "probe": [*me, "--role", "probe", "--out", str(arrivals),
-                                                             "--seconds", str(seconds)]}, tmp, env) as inner:  # fmt: skip
-                inner["probe"].wait(timeout=seconds + 180)
-                inner["sim"].wait(timeout=seconds + 180)
-    times = json.loads(arrivals.read_text())
-    gaps = [(b - a) * 1e-6 for a, b in itertools.pairwise(times)]
-    sim_stats = json.loads(stats.read_text())
-    q = statistics.quantiles(gaps, n=100)
+def real_time_figures(args: argparse.Namespace, tmp: Path, baseline: bool) -> dict[str, object]:
+    """The real-time runs (without and with a controller); ``baseline``: the old scheduling."""
+    sim_args, camera_args = (BASELINE_SIM_ARGS, BASELINE_CAMERA_ARGS) if baseline else ((), ())
+    label = "baseline scheduling" if baseline else "sim at rtf 1 with the camera"
+    print(f"on the wire, {label}, {args.wire_seconds:g} s ...", flush=True)
+    gaps = real_time_run(args.wire_seconds, False, tmp, False, sim_args, camera_args)
+    print("... and with a 200 Hz controller answering every state", flush=True)
+    wire = real_time_run(args.wire_seconds, False, tmp, True, sim_args, camera_args)
     return {
-        "joint_state_gap_ms_p50": round(statistics.median(gaps), 3),
-        "joint_state_gap_ms_p99": round(q[98], 3),
-        "joint_state_gap_ms_max": round(max(gaps), 3),
-        "joint_state_rate_hz": round(len(gaps) / ((times[-1] - times[0]) * 1e-9), 1),
-        "command_applied_next_tick": round(float(sim_stats["command_applied_next_step"] or 0.0), 4),
-        "command_applied_first_step_after_arrival": round(
-            float(sim_stats["command_applied_first_step_after_arrival"] or 0.0), 4
-        ),
-        "command_lag_steps": sim_stats["command_lag_steps"],
-        "joint_commands": sim_stats["joint_commands"],
-        "samples": len(gaps),
+        **{k: gaps[k] for k in GAP_KEYS},
+        **{k: wire[k] for k in COMMAND_KEYS},
+        "with_controller": {k: wire[k] for k in GAP_KEYS},
+        "late_tick_breakdown": wire["sim_side"],
+        "late_tick_breakdown_without_controller": gaps["sim_side"],
     }
-
-
-def lockstep_run(seconds: float, camera: bool, tmp: Path) -> dict[str, object]:
-    names = [f"standin_{g}" for g in CONTROLLERS] + (["camera"] if camera else [])
-    with router() as endpoint:
-        env = {**child_env(endpoint), "SURROGATE_LOCKSTEP": "1"}
-        stats = tmp / f"lockstep_{camera}.json"
-        commands = {
-            f"standin_{g}": [sys.executable, "-m", "services.experiments.standin_controller", "--group", g]
-            for g in CONTROLLERS
-        }
-        if camera:
-            commands["camera"] = surrogate("camera")
-        sim = ["sim", "--lockstep", "--lockstep-wait-for", ",".join(names), "--rtf", "0"]
-        sim += ["--duration-s", str(seconds), "--stats-out", str(stats)] + ([] if camera else ["--no-camera"])
-        with processes(endpoint, commands, tmp, env), processes(endpoint, {"sim": surrogate(*sim)}, tmp, env) as p:
-            p["sim"].wait(timeout=600)
-    result: dict[str, object] = json.loads(stats.read_text())
-    return result
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -254,74 +156,79 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="repeats of the in-process figures; medians reported")
     parser.add_argument("--frames", type=int, default=30, help="camera frames per measurement")
     parser.add_argument("--wire-seconds", type=float, default=10.0, help="seconds of the on-the-wire runs")
+    parser.add_argument("--baseline", action="store_true", help="also the real-time runs under the old scheduling")
+    parser.add_argument("--wire-only", action="store_true", help="only the real-time runs (development)")
     parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help=f"where to write the figures ({DEFAULT_JSON})")
-    parser.add_argument("--role", choices=["bench", "probe", "stalled"], default="bench", help=argparse.SUPPRESS)
-    parser.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    if args.role == "probe":
-        probe(args.out, args.seconds)
-        return 0
-    if args.role == "stalled":
-        stalled()
-        return 0
-    runs: dict[str, list[float]] = {"physics_rtf": [], "publish_rtf": [], "camera_fps": [], "full_rtf": []}
-    for i in range(args.repeats):
-        print(f"in-process figures, run {i + 1}/{args.repeats} ...", flush=True)
-        runs["physics_rtf"].append(physics_rtf(args.seconds))
-        runs["publish_rtf"].append(loop_rtf(args.seconds, render=False))
-        runs["camera_fps"].append(camera_fps(args.frames))
-        runs["full_rtf"].append(loop_rtf(min(args.seconds, 2.0), render=True))
-    medians = {k: round(statistics.median(v), 3) for k, v in runs.items()}
+    medians, runs = ({}, {}) if args.wire_only else in_process(args)
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
-        print(f"on the wire: sim at rtf 1 with the camera, {args.wire_seconds:g} s ...", flush=True)
-        gaps = real_time_run(args.wire_seconds, stall=False, tmp=tmp, controller=False)
-        print("... and with a 200 Hz controller answering every state", flush=True)
-        wire = real_time_run(args.wire_seconds, stall=False, tmp=tmp)
-        print("... again with a stopped subscriber on the camera keys", flush=True)
-        wire_stalled = real_time_run(args.wire_seconds, stall=True, tmp=tmp)
-        print("lockstep: sim + four 200 Hz stand-in controllers, as fast as they go ...", flush=True)
-        lock = lockstep_run(args.seconds, camera=False, tmp=tmp)
-        print("... and with the camera as a fifth participant", flush=True)
-        lock_camera = lockstep_run(args.seconds, camera=True, tmp=tmp)
-    gap_keys = ("joint_state_gap_ms_p50", "joint_state_gap_ms_p99", "joint_state_gap_ms_max", "joint_state_rate_hz")
-    figures: dict[str, object] = {
-        **medians,
-        **{k: gaps[k] for k in gap_keys},
-        "command_applied_next_tick": wire["command_applied_next_tick"],
-        "command_applied_first_step_after_arrival": wire["command_applied_first_step_after_arrival"],
-        "command_lag_steps": wire["command_lag_steps"],
-        "with_controller": {k: wire[k] for k in gap_keys},
-        "lockstep_rtf": round(float(lock["real_time_factor"]), 3),  # type: ignore[arg-type]
-        "lockstep_rtf_camera": round(float(lock_camera["real_time_factor"]), 3),  # type: ignore[arg-type]
-        "lockstep_timeouts": {"controllers": lock["lockstep"], "with_camera": lock_camera["lockstep"]},
-        "stalled_camera_subscriber": {
-            **{k: v for k, v in wire_stalled.items() if k != "samples"},
-            "rate_ratio": round(wire_stalled["joint_state_rate_hz"] / wire["joint_state_rate_hz"], 3),
-            "gap_p99_ratio": round(wire_stalled["joint_state_gap_ms_p99"] / wire["joint_state_gap_ms_p99"], 3),
-        },
-        "targets": {"joint_state_gap_ms_p99": 7.5, "command_applied_next_tick": 0.99, "stalled_ratio_within": 0.1},
-        "runs": {k: [round(x, 3) for x in v] for k, v in runs.items()},
-        "machine_note": "2 shared cores, Mesa software rendering (EGL); in-process figures are medians of the runs",
-    }
-    print(f"\n{'figure':<28}{'value':>12}{'target':>10}")
+        real_time = real_time_figures(args, tmp, baseline=False)
+        baseline = real_time_figures(args, tmp, baseline=True) if args.baseline else None
+        if not args.wire_only:
+            print("... again with a stopped subscriber on the camera keys", flush=True)
+            stalled = real_time_run(args.wire_seconds, stall=True, tmp=tmp)
+            print("lockstep: sim + four 200 Hz stand-in controllers, as fast as they go ...", flush=True)
+            lock = lockstep_run(args.seconds, camera=False, tmp=tmp)
+            print("... and with the camera as a fifth participant", flush=True)
+            lock_camera = lockstep_run(args.seconds, camera=True, tmp=tmp)
+    figures: dict[str, object] = {**medians, **real_time}
+    if baseline is not None:
+        figures["baseline"] = baseline
+    if not args.wire_only:
+        with_controller = real_time["with_controller"]
+        assert isinstance(with_controller, dict)
+        figures |= {
+            "lockstep_rtf": round(float(lock["real_time_factor"]), 3),  # type: ignore[arg-type]
+            "lockstep_rtf_camera": round(float(lock_camera["real_time_factor"]), 3),  # type: ignore[arg-type]
+            "lockstep_timeouts": {"controllers": lock["lockstep"], "with_camera": lock_camera["lockstep"]},
+            "stalled_camera_subscriber": {
+                **{k: v for k, v in stalled.items() if k not in ("samples", "sim_side")},
+                "rate_ratio": round(stalled["joint_state_rate_hz"] / with_controller["joint_state_rate_hz"], 3),  # type: ignore[operator]
+                "gap_p99_ratio": round(
+                    stalled["joint_state_gap_ms_p99"] / with_controller["joint_state_gap_ms_p99"], 3
+                ),  # type: ignore[operator]
+            },
+            "runs": {k: [round(x, 3) for x in v] for k, v in runs.items()},
+        }
+    figures["targets"] = {"joint_state_gap_ms_p99": 7.5, "command_applied_next_tick": 0.99, "stalled_ratio_within": 0.1}
+    figures["load_average_at_end"] = round(os.getloadavg()[0], 1)
+    figures["machine_note"] = (
+        "2 shared cores, Mesa software rendering (EGL); in-process figures are medians of the runs"
+    )
+    print_table(figures)
+    write_json(figures, args.json)
+    return 0
+
+
+def print_table(figures: dict[str, object]) -> None:
+    print(f"\n{'figure':<34}{'value':>10}{'baseline':>10}{'target':>10}")
+    base = figures.get("baseline")
     for key in ("physics_rtf", "publish_rtf", "camera_fps", "full_rtf"):
-        print(f"{key:<28}{medians[key]:>12}")
+        if key in figures:
+            print(f"{key:<34}{figures[key]!s:>10}")
     for key, target in (("joint_state_gap_ms_p50", ""), ("joint_state_gap_ms_p99", "<= 7.5"),
                         ("joint_state_gap_ms_max", ""), ("joint_state_rate_hz", ""),
                         ("command_applied_next_tick", ">= 0.99"),
                         ("command_applied_first_step_after_arrival", "")):  # fmt: skip
-        print(f"{key:<28}{figures[key]!s:>12}{target:>10}")
-    for key in gap_keys[:3]:
-        print(f"{key + ' (+ctrl)':<28}{wire[key]:>12}")
-    stall = figures["stalled_camera_subscriber"]
-    assert isinstance(stall, dict)
-    print(f"{'stalled: rate ratio':<28}{stall['rate_ratio']:>12}{'0.9-1.1':>10}")
-    print(f"{'stalled: gap p99 ratio':<28}{stall['gap_p99_ratio']:>12}{'<= 1.1':>10}")
-    print(f"{'lockstep_rtf':<28}{figures['lockstep_rtf']:>12}")
-    print(f"{'lockstep_rtf_camera':<28}{figures['lockstep_rtf_camera']:>12}")
-    write_json(figures, args.json)
-    return 0
+        old = base[key] if isinstance(base, dict) else ""
+        print(f"{key:<34}{figures[key]!s:>10}{old!s:>10}{target:>10}")
+    wire = figures["with_controller"]
+    assert isinstance(wire, dict)
+    for key in GAP_KEYS[:3]:
+        old = base["with_controller"][key] if isinstance(base, dict) else ""
+        print(f"{key + ' (+ctrl)':<34}{wire[key]!s:>10}{old!s:>10}")
+    late = figures["late_tick_breakdown"]
+    if isinstance(late, dict) and late.get("late_period_mean"):
+        print(f"sim side (+ctrl): gap p99 {late['state_gap_ms_p99']} ms, {late['late_periods']} late periods; "
+              f"in them on average: {late['late_period_mean']}")  # fmt: skip
+    stall = figures.get("stalled_camera_subscriber")
+    if isinstance(stall, dict):
+        print(f"{'stalled: rate ratio':<34}{stall['rate_ratio']:>10}{'':>10}{'0.9-1.1':>10}")
+        print(f"{'stalled: gap p99 ratio':<34}{stall['gap_p99_ratio']:>10}{'':>10}{'<= 1.1':>10}")
+    for key in ("lockstep_rtf", "lockstep_rtf_camera"):
+        if key in figures:
+            print(f"{key:<34}{figures[key]!s:>10}")
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ good and bad commands."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import time
 from collections import defaultdict
@@ -28,6 +29,25 @@ def wait_for(predicate, timeout_s: float, what: str) -> None:  # type: ignore[no
             return
         time.sleep(0.05)
     raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+
+
+def thread_policies(pid: int) -> set[tuple[int, int]]:
+    """(policy, niceness) of each thread of process ``pid``."""
+    out = set()
+    for tid in (int(t) for t in os.listdir(f"/proc/{pid}/task")):
+        try:
+            out.add((os.sched_getscheduler(tid), os.getpriority(os.PRIO_PROCESS, tid)))
+        except (ProcessLookupError, PermissionError):
+            continue  # ended meanwhile
+    return out
+
+
+def main_thread_slice_ns(pid: int) -> int | None:
+    with open(f"/proc/{pid}/sched") as f:
+        for line in f:
+            if line.startswith("se.slice"):
+                return int(float(line.split(":")[1]))
+    return None
 
 
 def rgb_stamps_are_states(latest: dict[str, object]) -> bool:
@@ -95,6 +115,13 @@ def test_sim_process_publishes_the_contract_and_survives_bad_commands(
             assert z.shape == (480, 640)
             assert np.isfinite(z).all() and 0.05 < float(np.median(z)) < 10.0
             assert isinstance(info, CameraCalibration) and info.K[0] == pytest.approx(info.K[4])
+            # in real time the renderer yields the CPU to everything else, Mesa's threads included,
+            # and the sim asks for a short time slice (docs/sim.md, "Late ticks and the CPU")
+            # (Zenoh may start real-time watchdog threads where it is allowed to: they are its own)
+            policies = {policy for policy, _ in thread_policies(camera.pid)} - {os.SCHED_FIFO, os.SCHED_RR}
+            assert policies == {os.SCHED_IDLE}
+            assert min(nice for _, nice in thread_policies(camera.pid)) >= 5
+            assert main_thread_slice_ns(proc.pid) in (500_000, None)
 
             # rates, roughly, measured against sim time
             joints0, clock0 = counts["joints"], latest["clock"].header.stamp_ns  # type: ignore[attr-defined]
@@ -138,3 +165,30 @@ def test_sim_process_publishes_the_contract_and_survives_bad_commands(
     text = out.decode(errors="replace")
     assert "rejected" in text and "r_elbow" in text, f"no logged reason in the sim's output:\n{text[-2000:]}"
     assert "clamped" in text
+
+
+def test_in_lockstep_the_camera_keeps_its_niceness_and_the_normal_policy(
+    router: BusConfig, bus_env: dict[str, str]
+) -> None:
+    """The sim waits for each frame in lockstep: a SCHED_IDLE renderer behind CPU burners would
+    hold the whole run back, so the camera stays a normal process at its niceness."""
+    env = {**bus_env, "SURROGATE_LOG": "WARNING", "SURROGATE_LOCKSTEP": "1"}
+    camera = subprocess.Popen(surrogate_command("camera", "--rate-hz", "5"), cwd=REPO, env=env)
+    sim = subprocess.Popen(
+        surrogate_command("sim", "--lockstep", "--lockstep-wait-for", "camera", "--rtf", "1", "--camera-rate-hz", "5"),
+        cwd=REPO,
+        env=env,
+    )
+    try:
+        with open_bus(router) as bus:
+            frames: list[object] = []
+            sub = bus.subscribe("sim/camera/rgb", callback=frames.append)
+            wait_for(lambda: len(frames) >= 2, 90.0, "two lockstep frames")
+            sub.close()
+        policies = {policy for policy, _ in thread_policies(camera.pid)}
+        assert os.SCHED_OTHER in policies and os.SCHED_IDLE not in policies  # (Mesa's disk cache thread is batch)
+        assert min(nice for _, nice in thread_policies(camera.pid)) == 5
+    finally:
+        for proc in (sim, camera):
+            proc.terminate()
+            proc.wait(timeout=15)

@@ -83,6 +83,18 @@ def test_pacer_does_not_burst_to_catch_up() -> None:
     assert wall[0] - before == pytest.approx(0.39, abs=1e-9)
 
 
+def test_answer_window_holds_back_one_wake_up_and_keeps_the_schedule() -> None:
+    wall = [0.0]
+    pacer = Pacer(1.0, clock=lambda: wall[0], sleep=lambda dt: wall.__setitem__(0, wall[0] + dt))
+    assert pacer.wait(0.0) is None  # starts the schedule
+    wall[0] = 0.0049  # the state for 5 ms went out 4.9 ms late: 0.1 ms left before its deadline
+    assert pacer.wait(0.005, not_before=0.0049 + 0.0025) == pytest.approx(0.0074)
+    assert wall[0] == pytest.approx(0.0074)  # its answers got 2.5 ms, not 0.1 ms
+    assert pacer.wait(0.010, not_before=0.0074 + 0.0025) == pytest.approx(0.010)  # the next deadline stands
+    wall[0] = 0.0151
+    assert pacer.wait(0.015, not_before=0.0151) is None  # late and nothing to hold back: no sleep
+
+
 def test_planar_odometry_is_expressed_in_the_start_frame() -> None:
     pose = planar_odometry(np.pi / 2, dx=0.0, dy=0.3, dyaw=0.2)  # facing +y, moved 0.3 m along +y
     assert np.allclose(pose.position, [0.3, 0.0, 0.0])

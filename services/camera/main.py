@@ -34,6 +34,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from schemas.foxglove import CameraCalibration
 from schemas.robot import SimState
 from services.bus_api import Bus
+from services.cpu_priority import lower_priority
 from services.image_codec import DEFAULT_JPEG_QUALITY, DEFAULT_PNG_LEVEL, compressed_depth, compressed_rgb
 from services.runtime import service_main
 from services.ticks import ticks
@@ -58,6 +59,11 @@ class CameraConfig(BaseModel):
     )
     png_level: int = Field(
         default=DEFAULT_PNG_LEVEL, ge=0, le=9, description="zlib level of the depth PNG (lossless at any level)"
+    )
+    sched_idle: bool = Field(
+        default=True,
+        description="in real time (not lockstep) render under SCHED_IDLE: only on CPU that nothing else wants, "
+        "so the 200 Hz physics loop is never queued behind a frame",
     )
     niceness: int = Field(
         default=5,
@@ -150,12 +156,20 @@ class CameraNode:
 
 
 def run(bus: Bus, cfg: CameraConfig, stop: threading.Event) -> None:
-    if cfg.niceness:
-        os.nice(cfg.niceness)  # lowering one's own priority needs no privilege
+    lower_priority(cfg.niceness)  # every thread, Zenoh's included; needs no privilege
     node = CameraNode(bus, cfg)
     log.info("rendering sim/state at %g Hz, %dx%d", cfg.rate_hz, cfg.width, cfg.height)
+    idle_checked = False
     try:
         for tick in ticks(bus, 1.0 / cfg.rate_hz, stop, participant=cfg.participant):
+            if not idle_checked:
+                idle_checked = True
+                if cfg.sched_idle and not tick.lockstep:
+                    # real time: render only on CPU nobody else wants (Mesa's threads included). In
+                    # lockstep the sim waits for every frame, so the camera keeps its niceness: as
+                    # SCHED_IDLE behind CPU burners a frame would take seconds
+                    lower_priority(cfg.niceness, idle=True)
+                    log.info("real time: rendering under SCHED_IDLE")
             node.step(tick.stamp_ns if tick.lockstep else None)
     finally:
         log.info("%d frames rendered, %d states refused", node.frames, node.failures)

@@ -46,6 +46,25 @@ class SimConfig(BaseModel):
     stats_out: str = Field(
         default="", description="write the run's statistics (command lag, lockstep waits) as JSON here at exit"
     )
+    answer_window: float = Field(
+        default=0.5,
+        ge=0.0,
+        le=1.0,
+        description="real time: the next step waits at least this fraction of a state period (wall time) after "
+        "the joint states went out, so a state that left late still gets that long for its answers",
+    )
+    cpu_slice_ms: float = Field(
+        default=0.5,
+        ge=0.0,
+        le=100.0,
+        description="ask the kernel for this time slice [ms] (EEVDF, Linux 6.12+), so the loop preempts "
+        "CPU-bound processes when it wakes; 0 = the kernel's default",
+    )
+    tick_timing_out: str = Field(
+        default="",
+        description="write per-state-period wall timing of the loop (wake-up lateness, run-queue wait, "
+        "physics, publish) as JSON here at exit",
+    )
     duration_s: float = Field(
         default=0.0, ge=0.0, description="stop after this much sim time [s]; 0 = run until stopped"
     )

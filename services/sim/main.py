@@ -28,8 +28,11 @@ from services.sim.config import SimConfig
 
 
 def run(bus: Bus, cfg: SimConfig, stop: threading.Event) -> None:
+    from services.cpu_priority import request_short_slice
     from services.sim.node import LockstepStartError, SimNode
 
+    if cfg.cpu_slice_ms:
+        request_short_slice(cfg.cpu_slice_ms * 1e-3)
     node = SimNode(bus, cfg)
     try:
         node.run(stop)

@@ -37,6 +37,7 @@ from services.sim.grasp import ContactGrasp
 from services.sim.outputs import SimOutputs
 from services.sim.pacing import Pacer
 from services.sim.physics import Simulation
+from services.sim.tick_timing import TickTiming
 from services.sim.wrench import WristWrench
 from services.subscription import RateLimitedLog, Received
 from sim.scene import SceneConfig
@@ -105,6 +106,9 @@ class SimNode:
         self.gate = LockstepGate(bus, self.state_period_ns, cfg.lockstep_timeout_s) if cfg.lockstep else None
         self.stats = {"steps": 0, "states": 0, "publish_s": 0.0, "physics_s": 0.0, "lockstep_wait_s": 0.0}
         self._previous_drain_ns = 0
+        self.state_out_s = 0.0
+        """Wall time (monotonic) the last joint states were handed to the bus."""
+        self.timing: TickTiming | None = TickTiming() if cfg.tick_timing_out else None
         self.commands_received = 0
         self.commands_held = 0
         self.command_lag_steps: dict[int, int] = {}
@@ -172,6 +176,9 @@ class SimNode:
         state_tick = s["state"].due(now_s)
         out = self.outputs
         if state_tick:
+            self.state_out_s = time.monotonic()
+            if self.timing is not None:
+                self.timing.state_out()
             out.publish_state(stamp)
             self.stats["states"] += 1
             if self.cfg.camera and on_grid(stamp, self.render_period_ns, self.state_period_ns):
@@ -190,16 +197,22 @@ class SimNode:
     def tick(self) -> bool:
         """Apply queued commands, advance one physics step, update grasps, publish what is due;
         returns whether it was a state tick."""
+        t_drain = time.perf_counter_ns()
         self.drain_commands()
-        t0 = time.perf_counter()
+        t0 = time.perf_counter_ns()
         self.sim.step()
         for grasp in self.grasps.values():
             grasp.update(self.sim.data)
-        t1 = time.perf_counter()
+        t1 = time.perf_counter_ns()
         state_tick = self.publish_due()
-        self.stats["physics_s"] += t1 - t0
-        self.stats["publish_s"] += time.perf_counter() - t1
+        t2 = time.perf_counter_ns()
+        self.stats["physics_s"] += (t1 - t0) * 1e-9
+        self.stats["publish_s"] += (t2 - t1) * 1e-9
         self.stats["steps"] += 1
+        if self.timing is not None:
+            self.timing.add("drain_ns", t0 - t_drain)
+            self.timing.add("physics_ns", t1 - t0)
+            self.timing.add("publish_ns", t2 - t1)
         return state_tick
 
     def _answered(self, stop: threading.Event) -> None:
@@ -249,6 +262,7 @@ class SimNode:
 
     def run(self, stop: threading.Event) -> None:
         pacer = Pacer(self.cfg.rtf)
+        window_s = self.cfg.answer_window * self.state_period_ns * 1e-9 / (self.cfg.rtf or 1.0)
         log.info(
             "sim running: base %s, step %.4f s, rtf %s, sim/state for renderers %s%s",
             self.cfg.base_mode,
@@ -271,8 +285,16 @@ class SimNode:
                 self._answered(stop)
                 # pace per state period, not per physics step: the step after a state waits for
                 # wall time, the one in between (no one sees its state) follows at once, so a
-                # command answering a state has the whole 5 ms period to arrive before the next step
-                pacer.wait(self.sim.time_s)
+                # command answering a state has the whole 5 ms period to arrive before the next step;
+                # a state that left late still gets the answer window (the schedule stays put)
+                not_before = self.state_out_s + window_s if window_s else None
+                if self.timing is None:
+                    pacer.wait(self.sim.time_s, not_before)
+                else:
+                    self.timing.end_period()
+                    self.timing.before_sleep()
+                    due = pacer.wait(self.sim.time_s, not_before)
+                    self.timing.woke(0 if due is None else round(due * 1e9))
         stats = self.statistics(time.perf_counter() - wall_start)
         if self.gate is not None:
             log.info(
@@ -281,6 +303,10 @@ class SimNode:
                 self.stats["lockstep_wait_s"],
                 dict(self.gate.timeouts) or "none",
             )
+        if self.timing is not None:
+            self.timing.write(self.cfg.tick_timing_out)
+            self.timing.close()
+            stats["tick_timing"] = self.timing.summary()
         if self.cfg.stats_out:
             Path(self.cfg.stats_out).write_text(json.dumps(stats, indent=1) + "\n")
 

@@ -10,7 +10,10 @@ class Pacer:
     """Sleeps so that sim time advances ``rtf`` times as fast as the wall clock.
 
     If the simulation falls behind it does not try to catch up in a burst: the wall reference is
-    moved so that lag never accumulates beyond ``max_lag_s``.
+    moved so that lag never accumulates beyond ``max_lag_s``. ``not_before`` (a wall time on
+    ``clock``) holds one wake-up back without moving the schedule: the sim passes the time its
+    state went out plus an answer window, so a state that left late still gets that long for the
+    commands answering it, and the periods after it keep their deadlines.
     """
 
     def __init__(
@@ -29,16 +32,22 @@ class Pacer:
         self._wall0: float | None = None
         self._sim0 = 0.0
 
-    def wait(self, sim_time_s: float) -> None:
-        """Block until the wall clock has caught up with ``sim_time_s``."""
+    def wait(self, sim_time_s: float, not_before: float | None = None) -> float | None:
+        """Block until the wall clock has caught up with ``sim_time_s`` and reached
+        ``not_before``; returns the wall time (on ``clock``) it slept until, or None when it did
+        not sleep."""
         if self.rtf == 0:
-            return
+            return None
         now = self._clock()
         if self._wall0 is None:
             self._wall0, self._sim0 = now, sim_time_s
-            return
+            return None
         due = self._wall0 + (sim_time_s - self._sim0) / self.rtf
+        if now - due > self.max_lag_s:
+            self._wall0 += now - due - self.max_lag_s
+        if not_before is not None and not_before > due:
+            due = not_before
         if due > now:
             self._sleep(due - now)
-        elif now - due > self.max_lag_s:
-            self._wall0 += now - due - self.max_lag_s
+            return due
+        return None
