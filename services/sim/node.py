@@ -262,7 +262,8 @@ class SimNode:
 
     def run(self, stop: threading.Event) -> None:
         pacer = Pacer(self.cfg.rtf)
-        window_s = self.cfg.answer_window * self.state_period_ns * 1e-9 / (self.cfg.rtf or 1.0)
+        # in lockstep the gate waits for the answers themselves: no window
+        window_s = 0.0 if self.gate else self.cfg.answer_window * self.state_period_ns * 1e-9 / (self.cfg.rtf or 1.0)
         log.info(
             "sim running: base %s, step %.4f s, rtf %s, sim/state for renderers %s%s",
             self.cfg.base_mode,
