@@ -95,6 +95,17 @@ def test_answer_window_holds_back_one_wake_up_and_keeps_the_schedule() -> None:
     assert pacer.wait(0.015, not_before=0.0151) is None  # late and nothing to hold back: no sleep
 
 
+def test_a_loop_behind_its_schedule_is_not_held_back() -> None:
+    wall = [0.0]
+    pacer = Pacer(1.0, max_hold_s=0.0025, clock=lambda: wall[0], sleep=lambda dt: wall.__setitem__(0, wall[0] + dt))
+    pacer.wait(0.0)
+    wall[0] = 0.009  # the state for 5 ms went out 4 ms after its deadline: overloaded
+    assert pacer.wait(0.005, not_before=0.009 + 0.0025) is None  # 6.5 ms past the deadline: no hold
+    assert wall[0] == pytest.approx(0.009)
+    wall[0] = 0.0096
+    assert pacer.wait(0.010, not_before=0.0096 + 0.0025) == pytest.approx(0.0121)  # 2.1 ms past: held
+
+
 def test_planar_odometry_is_expressed_in_the_start_frame() -> None:
     pose = planar_odometry(np.pi / 2, dx=0.0, dy=0.3, dyaw=0.2)  # facing +y, moved 0.3 m along +y
     assert np.allclose(pose.position, [0.3, 0.0, 0.0])

@@ -261,9 +261,9 @@ class SimNode:
         }
 
     def run(self, stop: threading.Event) -> None:
-        pacer = Pacer(self.cfg.rtf)
         # in lockstep the gate waits for the answers themselves: no window
         window_s = 0.0 if self.gate else self.cfg.answer_window * self.state_period_ns * 1e-9 / (self.cfg.rtf or 1.0)
+        pacer = Pacer(self.cfg.rtf, max_hold_s=window_s)  # behind schedule by more: catch up, no hold
         log.info(
             "sim running: base %s, step %.4f s, rtf %s, sim/state for renderers %s%s",
             self.cfg.base_mode,

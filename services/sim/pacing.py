@@ -13,13 +13,16 @@ class Pacer:
     moved so that lag never accumulates beyond ``max_lag_s``. ``not_before`` (a wall time on
     ``clock``) holds one wake-up back without moving the schedule: the sim passes the time its
     state went out plus an answer window, so a state that left late still gets that long for the
-    commands answering it, and the periods after it keep their deadlines.
+    commands answering it, and the periods after it keep their deadlines. The hold is honoured
+    only up to ``max_hold_s`` past the deadline: a loop that is behind its schedule (an overloaded
+    machine) catches up instead of waiting.
     """
 
     def __init__(
         self,
         rtf: float,
         max_lag_s: float = 0.25,
+        max_hold_s: float = float("inf"),
         clock: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
     ) -> None:
@@ -27,6 +30,7 @@ class Pacer:
             raise ValueError(f"real-time factor must be >= 0, got {rtf}")
         self.rtf = rtf
         self.max_lag_s = max_lag_s
+        self.max_hold_s = max_hold_s
         self._clock = clock
         self._sleep = sleep
         self._wall0: float | None = None
@@ -45,7 +49,7 @@ class Pacer:
         due = self._wall0 + (sim_time_s - self._sim0) / self.rtf
         if now - due > self.max_lag_s:
             self._wall0 += now - due - self.max_lag_s
-        if not_before is not None and not_before > due:
+        if not_before is not None and due < not_before <= due + self.max_hold_s:
             due = not_before
         if due > now:
             self._sleep(due - now)
