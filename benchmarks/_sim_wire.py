@@ -6,9 +6,8 @@
   command lag and the sim's own per-period timing (``surrogate sim --tick-timing-out``);
 - :func:`lockstep_run`: ``sim --lockstep --rtf 0`` with four stand-in controllers (and the camera).
 
-``BASELINE_*``: the flags that give the loop as it was before the scheduling changes (camera at
-niceness 5 under the normal policy, the kernel's time slice, no answer window), for a same-run
-comparison (``sim_rate.py --baseline``).
+``BASELINE_*``: the flags that give the loop as it was before the scheduling change (the camera at
+niceness 5 under the normal policy), for a same-run comparison (``sim_rate.py --baseline``).
 
     python benchmarks/_sim_wire.py --role probe|stalled ...   # the helper processes
 """
@@ -33,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _bus_harness import REPO, child_env, router, surrogate
 
 CONTROLLERS = ("head", "torso", "left_arm", "right_arm")
-BASELINE_SIM_ARGS = ("--cpu-slice-ms", "0", "--answer-window", "0")
+BASELINE_SIM_ARGS = ("--cpu-slice-ms", "0", "--answer-window", "0")  # today's defaults, spelled out
 BASELINE_CAMERA_ARGS = ("--niceness", "5", "--no-sched-idle")
 
 

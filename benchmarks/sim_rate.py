@@ -28,9 +28,9 @@ On the wire (real router, every part its own process):
   --tick-timing-out``): per state period how late the loop woke against its deadline and how much
   of it was run-queue wait (runnable, another process on the CPU), drain, physics and publish time,
   for the periods whose joint states left late (gap above 7.5 ms) against the median period;
-- ``baseline`` (with ``--baseline``): the same real-time runs, alternated with these, under the
-  loop's scheduling before this change (camera niceness 5 and normal policy, the kernel's time
-  slice, no answer window): a same-run comparison on a loaded machine;
+- ``baseline`` (with ``--baseline``): the same real-time runs, right after these, under the
+  scheduling before this change (the camera at niceness 5 under the normal policy): a same-run
+  comparison;
 - ``lockstep_rtf``: sim seconds per wall second of ``sim --lockstep --rtf 0`` with four stand-in
   200 Hz controllers answering every tick (camera off), and ``lockstep_rtf_camera`` with the
   camera as a fifth participant.
@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
 import statistics
 import sys
 import tempfile
@@ -135,7 +136,9 @@ def in_process(args: argparse.Namespace) -> tuple[dict[str, float], dict[str, li
 
 def real_time_figures(args: argparse.Namespace, tmp: Path, baseline: bool) -> dict[str, object]:
     """The real-time runs (without and with a controller); ``baseline``: the old scheduling."""
-    sim_args, camera_args = (BASELINE_SIM_ARGS, BASELINE_CAMERA_ARGS) if baseline else ((), ())
+    sim_args, camera_args = (
+        (BASELINE_SIM_ARGS, BASELINE_CAMERA_ARGS) if baseline else (tuple(shlex.split(args.sim_args)), ())
+    )
     label = "baseline scheduling" if baseline else "sim at rtf 1 with the camera"
     print(f"on the wire, {label}, {args.wire_seconds:g} s ...", flush=True)
     gaps = real_time_run(args.wire_seconds, False, tmp, False, sim_args, camera_args)
@@ -158,6 +161,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--wire-seconds", type=float, default=10.0, help="seconds of the on-the-wire runs")
     parser.add_argument("--baseline", action="store_true", help="also the real-time runs under the old scheduling")
     parser.add_argument("--wire-only", action="store_true", help="only the real-time runs (development)")
+    parser.add_argument(
+        "--sim-args", default="", help="more flags for the sim of the real-time runs (not the baseline)"
+    )
     parser.add_argument("--json", type=Path, default=DEFAULT_JSON, help=f"where to write the figures ({DEFAULT_JSON})")
     args = parser.parse_args(argv)
     medians, runs = ({}, {}) if args.wire_only else in_process(args)
@@ -172,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
             lock = lockstep_run(args.seconds, camera=False, tmp=tmp)
             print("... and with the camera as a fifth participant", flush=True)
             lock_camera = lockstep_run(args.seconds, camera=True, tmp=tmp)
-    figures: dict[str, object] = {**medians, **real_time}
+    figures: dict[str, object] = {**medians, **real_time, "sim_args": args.sim_args}
     if baseline is not None:
         figures["baseline"] = baseline
     if not args.wire_only:

@@ -60,7 +60,9 @@ def test_sim_process_publishes_the_contract_and_survives_bad_commands(
     router: BusConfig, bus_env: dict[str, str]
 ) -> None:
     proc = subprocess.Popen(
-        surrogate_command("sim", "--rtf", "1.0", "--base-mode", "planar", "--camera-rate-hz", "5"),
+        surrogate_command(
+            "sim", "--rtf", "1.0", "--base-mode", "planar", "--camera-rate-hz", "5", "--cpu-slice-ms", "0.5"
+        ),
         cwd=REPO,
         env={**bus_env, "SURROGATE_LOG": "WARNING"},
         stdout=subprocess.PIPE,
@@ -116,7 +118,7 @@ def test_sim_process_publishes_the_contract_and_survives_bad_commands(
             assert np.isfinite(z).all() and 0.05 < float(np.median(z)) < 10.0
             assert isinstance(info, CameraCalibration) and info.K[0] == pytest.approx(info.K[4])
             # in real time the renderer yields the CPU to everything else, Mesa's threads included,
-            # and the sim asks for a short time slice (docs/sim.md, "Late ticks and the CPU")
+            # and the sim asked for a short time slice (docs/sim.md, "Late ticks and the CPU")
             # (Zenoh may start real-time watchdog threads where it is allowed to: they are its own)
             policies = {policy for policy, _ in thread_policies(camera.pid)} - {os.SCHED_FIFO, os.SCHED_RR}
             assert policies == {os.SCHED_IDLE}

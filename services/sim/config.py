@@ -47,14 +47,14 @@ class SimConfig(BaseModel):
         default="", description="write the run's statistics (command lag, lockstep waits) as JSON here at exit"
     )
     answer_window: float = Field(
-        default=0.5,
+        default=0.0,
         ge=0.0,
         le=1.0,
         description="real time: the next step waits at least this fraction of a state period (wall time) after "
         "the joint states went out, so a state that left late still gets that long for its answers",
     )
     cpu_slice_ms: float = Field(
-        default=0.5,
+        default=0.0,
         ge=0.0,
         le=100.0,
         description="ask the kernel for this time slice [ms] (EEVDF, Linux 6.12+), so the loop preempts "
