@@ -7,7 +7,8 @@
 - :func:`lockstep_run`: ``sim --lockstep --rtf 0`` with four stand-in controllers (and the camera).
 
 ``BASELINE_*``: the flags that give the loop as it was before the scheduling change (the camera at
-niceness 5 under the normal policy), for a same-run comparison (``sim_rate.py --baseline``).
+niceness 5 under the normal policy, no answer window), for a same-run comparison
+(``sim_rate.py --baseline``).
 
     python benchmarks/_sim_wire.py --role probe|stalled ...   # the helper processes
 """
@@ -32,7 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from _bus_harness import REPO, child_env, router, surrogate
 
 CONTROLLERS = ("head", "torso", "left_arm", "right_arm")
-BASELINE_SIM_ARGS = ("--cpu-slice-ms", "0", "--answer-window", "0")  # today's defaults, spelled out
+BASELINE_SIM_ARGS = ("--cpu-slice-ms", "0", "--answer-window", "0")
 BASELINE_CAMERA_ARGS = ("--niceness", "5", "--no-sched-idle")
 
 

@@ -29,8 +29,8 @@ On the wire (real router, every part its own process):
   of it was run-queue wait (runnable, another process on the CPU), drain, physics and publish time,
   for the periods whose joint states left late (gap above 7.5 ms) against the median period;
 - ``baseline`` (with ``--baseline``): the same real-time runs, right after these, under the
-  scheduling before this change (the camera at niceness 5 under the normal policy): a same-run
-  comparison;
+  scheduling before this change (the camera at niceness 5 under the normal policy, no answer
+  window): a same-run comparison;
 - ``lockstep_rtf``: sim seconds per wall second of ``sim --lockstep --rtf 0`` with four stand-in
   200 Hz controllers answering every tick (camera off), and ``lockstep_rtf_camera`` with the
   camera as a fifth participant.

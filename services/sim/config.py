@@ -47,7 +47,7 @@ class SimConfig(BaseModel):
         default="", description="write the run's statistics (command lag, lockstep waits) as JSON here at exit"
     )
     answer_window: float = Field(
-        default=0.0,
+        default=0.5,
         ge=0.0,
         le=1.0,
         description="real time: the next step waits at least this fraction of a state period (wall time) after "
