@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import shlex
 import signal
 import statistics
 import subprocess
@@ -46,6 +47,7 @@ from _bus_harness import (
     wait_for_port,
     write_json,
 )
+from _foxglove_cpu import CpuSnapshot, router_pid
 from _foxglove_roles import DEMO_SERVICES, KEYS, bus_probe, full_key, wait_for_services, ws_client
 
 from schemas.registry import topic
@@ -54,10 +56,10 @@ TARGET_RATIO = 1.10
 
 
 # -- phase 1: a stalled client beside the bus latency benchmark --------------------------------
-def start_bridge(endpoint: str) -> tuple[subprocess.Popen[bytes], int]:
+def start_bridge(endpoint: str, extra: list[str]) -> tuple[subprocess.Popen[bytes], int]:
     port = free_port()
     proc = subprocess.Popen(
-        surrogate("foxglove", "--port", str(port), "--assets-port", "0"), cwd=REPO, env=child_env(endpoint)
+        surrogate("foxglove", "--port", str(port), "--assets-port", "0", *extra), cwd=REPO, env=child_env(endpoint)
     )
     wait_for_port(port, timeout_s=60)
     return proc, port
@@ -81,12 +83,16 @@ def advertise(endpoint: str, until: Path) -> None:
         undeclare()
 
 
-def latency_run(count: int, condition: str, tmp: Path) -> dict[str, list[int]]:
+def latency_run(
+    count: int, condition: str, tmp: Path, bridge_args: list[str]
+) -> tuple[dict[str, list[int]], dict[str, dict[str, float]]]:
+    """One paced run's latencies, and the CPU seconds per thread group of the router and the
+    bridge during it."""
     with router() as endpoint:
         bridge = client = None
         try:
             if condition != "no_bridge":
-                bridge, port = start_bridge(endpoint)
+                bridge, port = start_bridge(endpoint, bridge_args)
             if condition in ("reading", "stalled"):
                 ready = tmp / "ready"
                 ready.unlink(missing_ok=True)
@@ -98,7 +104,10 @@ def latency_run(count: int, condition: str, tmp: Path) -> dict[str, list[int]]:
                     raise RuntimeError(f"the {condition} Foxglove client never subscribed")
                 if condition == "stalled":
                     client.send_signal(signal.SIGSTOP)
-            return bus_latency._run(count, endpoint, tmp, ping=False)
+            pids = {"router": router_pid(endpoint) or 0} | ({"bridge": bridge.pid} if bridge else {})
+            before = CpuSnapshot(pids)
+            latencies = bus_latency._run(count, endpoint, tmp, ping=False)
+            return latencies, CpuSnapshot(pids).since(before)
         finally:
             if client is not None:
                 client.send_signal(signal.SIGCONT)
@@ -109,13 +118,15 @@ def latency_run(count: int, condition: str, tmp: Path) -> dict[str, list[int]]:
                 bridge.wait(timeout=30)
 
 
-def stalled_phase(count: int, repeats: int) -> dict[str, object]:
+def stalled_phase(count: int, repeats: int, bridge_args: list[str]) -> dict[str, object]:
     conditions = ("no_bridge", "bridge_idle", "reading", "stalled")
     figures: dict[str, dict[str, list[float]]] = {c: {} for c in conditions}
+    cpu: dict[str, list[dict[str, dict[str, float]]]] = {c: [] for c in conditions}
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(repeats):
             for condition in conditions if r % 2 == 0 else reversed(conditions):
-                latencies = latency_run(count, condition, Path(tmp))
+                latencies, spent = latency_run(count, condition, Path(tmp), bridge_args)
+                cpu[condition].append(spent)
                 for label in ("small", "large"):
                     stats = percentiles_us(latencies[label][bus_latency.WARMUP :])
                     for q in ("p50_us", "p99_us"):
@@ -125,6 +136,7 @@ def stalled_phase(count: int, repeats: int) -> dict[str, object]:
                 print(
                     f"  repeat {r + 1}/{repeats} {condition}: "
                     + ", ".join(f"{k} {v[-1]:.0f}" for k, v in figures[condition].items())
+                    + f"; CPU s {spent}"
                 )
     medians = {c: {k: float(statistics.median(v)) for k, v in f.items()} for c, f in figures.items()}
 
@@ -141,11 +153,24 @@ def stalled_phase(count: int, repeats: int) -> dict[str, object]:
         "ratio_stalled_to_bridge_idle": to_idle,
         "ratio_stalled_to_reading": ratios("reading"),
         "ratio_stalled_to_no_bridge": ratios("no_bridge"),
+        "cpu_s_per_run": {c: median_cpu(runs) for c, runs in cpu.items()},
+        "cpu_run_s": round((count + bus_latency.WARMUP) / bus_latency.RATE_HZ, 2),
+        "bridge_args": bridge_args,
         "target_ratio": TARGET_RATIO,
         "within_target": all(v <= TARGET_RATIO for v in to_idle.values()),
         "repeats": repeats,
         "count": count,
     }
+
+
+def median_cpu(runs: list[dict[str, dict[str, float]]]) -> dict[str, dict[str, float]]:
+    """Per process and thread group, the median over runs of the CPU seconds spent in one run."""
+    out: dict[str, dict[str, float]] = {}
+    for proc in sorted({p for run in runs for p in run}):
+        groups = {g for run in runs for g in run.get(proc, {})}
+        out[proc] = {g: float(statistics.median(run.get(proc, {}).get(g, 0.0) for run in runs)) for g in groups}
+        out[proc] = dict(sorted(out[proc].items(), key=lambda kv: -kv[1]))
+    return out
 
 
 # -- phase 2: the demo stack -------------------------------------------------------------------
@@ -233,6 +258,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="runs of each latency condition (alternated)")
     parser.add_argument("--demo-seconds", type=float, default=20.0, help="seconds the client watches the demo stack")
     parser.add_argument("--skip-demo", action="store_true", help="only the stalled-client phase")
+    parser.add_argument(
+        "--bridge-args",
+        default="",
+        help="extra flags for the bridge of the latency phase, e.g. '--nice 0 --forward-delay-ms 0' (before/after)",
+    )
     parser.add_argument("--json", type=Path, default=RESULTS / "foxglove_bridge.json")
     parser.add_argument(
         "--role", choices=["bench", "reading", "stalled", "probe"], default="bench", help=argparse.SUPPRESS
@@ -247,7 +277,9 @@ def main(argv: list[str] | None = None) -> int:
         bus_probe(args.out)
         return 0
     print("phase 1: bus latency with a stalled Foxglove client")
-    figures: dict[str, object] = {"stalled_client": stalled_phase(args.count, args.repeats)}
+    figures: dict[str, object] = {
+        "stalled_client": stalled_phase(args.count, args.repeats, shlex.split(args.bridge_args))
+    }
     print(json.dumps(figures["stalled_client"], indent=2))
     if not args.skip_demo:
         print("phase 2: the demo stack watched through the bridge")
