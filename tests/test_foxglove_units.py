@@ -1,9 +1,16 @@
 """Pure parts of the Foxglove bridge: the per-key slots between bus and server, the stamp read
-from a payload (validated or not), and bad payloads named with their reason."""
+from a payload (validated or not), bad payloads named with their reason; and the niceness the
+bridge gives its threads."""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import threading
+
 import pytest
+from conftest import REPO
 
 from schemas.base import Header
 from schemas.registry import topic
@@ -30,6 +37,16 @@ def test_each_key_keeps_its_newest_samples_and_counts_what_it_replaced() -> None
     assert [s.payload for s in slots.take(timeout_s=0.1)] == []
 
 
+def test_a_take_waits_the_settle_time_and_batches_what_arrives_meanwhile() -> None:
+    slots = LatestSlots(lambda key: 8)
+    slots.put("state", b"first")
+    later = threading.Timer(0.02, slots.put, ("state", b"second"))
+    later.start()
+    taken = slots.take(timeout_s=1.0, settle_s=0.3)  # generous: the machine may be loaded
+    later.join()
+    assert [s.payload for s in taken] == [b"first", b"second"]
+
+
 def test_the_stamp_is_read_from_the_header_with_or_without_validation() -> None:
     message = JointState(header=Header(stamp_ns=123_456_789, frame_id="base", seq=4), name=["a"], position=[0.5])
     payload = message.model_dump_json().encode()
@@ -51,3 +68,30 @@ def test_a_bad_payload_is_refused_with_its_reason(payload: bytes, validate: bool
     with pytest.raises(PayloadError, match=reason) as caught:
         stamp_ns(JOINTS, payload, validate=validate, namespace=NS)
     assert caught.value.key == JOINTS
+
+
+def test_every_thread_of_the_bridge_is_niced_and_later_threads_inherit_it() -> None:
+    """In a child process (niceness cannot be taken back): threads started before and after."""
+    script = """
+import os, threading
+from services.foxglove.main import lower_priority
+before = threading.Event(); stop = threading.Event()
+early = threading.Thread(target=lambda: (before.set(), stop.wait()), daemon=True); early.start(); before.wait()
+base = os.getpriority(os.PRIO_PROCESS, 0)
+lower_priority(7)
+late = []
+t = threading.Thread(target=lambda: late.append(os.getpriority(os.PRIO_PROCESS, 0))); t.start(); t.join()
+tids = [int(t) for t in os.listdir("/proc/self/task")]
+print(base, sorted({os.getpriority(os.PRIO_PROCESS, tid) - base for tid in tids}), late[0] - base)
+"""
+    out = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=REPO,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+    ).stdout.split(maxsplit=1)
+    base = int(out[0])
+    expected = min(7, 19 - base)
+    assert out[1].strip() == f"[{expected}] {expected}", out

@@ -8,9 +8,12 @@ Threads and what each may cost:
   (:class:`services.foxglove.latest.LatestSlots`); nothing else, so the bridge never delays the
   bus nor any other subscriber. Image keys (a payload bound above the default) are advertised
   when their publisher's liveliness token appears, received only while a client watches them,
-  and forwarded at most ``max_image_rate_hz`` per key (a faster image is dropped here, counted);
-- the forwarding thread (:meth:`Bridge.forward`) reads each sample's sim-time stamp (validating
-  small messages), hands it to the SDK (``Channel.log``: a non-blocking copy into each
+  on a session of their own that Zenoh downsamples at ingress to ``max_image_rate_hz`` per key
+  (:mod:`services.foxglove.image_session`: the frames above the cap never reach Python);
+- the forwarding thread (:meth:`Bridge.forward`) wakes when a sample is stored, waits
+  ``forward_delay_ms`` (the bus's other subscribers handle the same sample at that moment: the
+  viewer's work comes after theirs, not beside it, and what arrives meanwhile goes in one batch),
+  then reads each sample's sim-time stamp (validating small messages), hands it to the SDK (``Channel.log``: a non-blocking copy into each
   subscribed client's queue) and broadcasts the sim time;
 - the SDK's own runtime writes to each client; a client that stops reading has its queue
   bounded by ``message_backlog_size`` (the SDK drops the oldest data message when it is full), so
@@ -55,6 +58,7 @@ class Bridge(ServerListener):
         self.invalid_logged: Counter[str] = Counter()
         self.newest_stamp_ns = 0
         self._image_period_s = 1.0 / cfg.max_image_rate_hz if cfg.max_image_rate_hz > 0 else 0.0
+        self._settle_s = cfg.forward_delay_ms * 1e-3
         self.server = self._start(cfg.port)
         self.port = self.server.port
         ns = bus.namespace
@@ -63,8 +67,23 @@ class Bridge(ServerListener):
         """Image keys: advertised when their publisher's liveliness token appears, received from
         the bus only while a client watches them (no copy of a camera frame for nobody)."""
         self._demand_subs: dict[str, Callable[[], None]] = {}
+        self._image_bus, self.images_downsampled = self._open_image_bus()
         self._cancels = [bus.subscribe_raw(t.name_glob, self.on_sample) for t in TOPICS if t not in on_demand]
         self._cancels.append(bus.watch_liveliness(self._on_service))
+
+    def _open_image_bus(self) -> tuple[Bus, bool]:
+        """The session image keys are received on, and whether Zenoh downsamples them there to
+        ``max_image_rate_hz`` (:mod:`services.foxglove.image_session`): on a Zenoh bus with a cap,
+        a session of its own; otherwise the bus itself, the cap then applied in :meth:`on_sample`."""
+        from services.bus import ZenohBus
+
+        if not isinstance(self.bus, ZenohBus) or not self._image_period_s or not self._on_demand:
+            return self.bus, False
+        from services.foxglove.image_session import open_image_bus
+
+        images = open_image_bus(self.bus, self._on_demand, self.cfg.max_image_rate_hz)
+        log.info("images arrive downsampled by Zenoh to %g Hz per key", self.cfg.max_image_rate_hz)
+        return images, True
 
     def _start(self, port: int) -> foxglove.WebSocketServer:
         """The server on ``port``; on a free one (said in the log) if that one is taken, so a
@@ -90,7 +109,7 @@ class Bridge(ServerListener):
         entry = self.book.get(key)
         if entry is None or self._watchers[key] == 0:
             return
-        if entry.depth == 1 and self._image_period_s:  # an image: at most max_image_rate_hz per key
+        if entry.depth == 1 and self._image_period_s and not self.images_downsampled:  # at most the cap per key
             now = time.monotonic()
             if now < entry.next_due_s:
                 entry.rate_dropped += 1
@@ -116,7 +135,7 @@ class Bridge(ServerListener):
         with self._lock:
             cancel = self._demand_subs.pop(key, None)
             if wanted:
-                self._demand_subs[key] = cancel or self.bus.subscribe_raw(t.name_glob, self.on_sample)
+                self._demand_subs[key] = cancel or self._image_bus.subscribe_raw(t.name_glob, self.on_sample)
                 return
         if cancel is not None:
             cancel()
@@ -163,7 +182,7 @@ class Bridge(ServerListener):
         """Hand stored samples to the server until ``stop`` is set."""
         last_time_s = 0.0
         while not stop.is_set():
-            for sample in self.slots.take(timeout_s=TIME_PERIOD_S):
+            for sample in self.slots.take(timeout_s=TIME_PERIOD_S, settle_s=self._settle_s):
                 entry = self.book.known(sample.key)
                 if entry is None or self._watchers[sample.key] == 0:
                     continue
@@ -205,5 +224,7 @@ class Bridge(ServerListener):
             self._demand_subs.clear()
         for cancel in cancels:
             cancel()
+        if self._image_bus is not self.bus:
+            self._image_bus.close()
         self.server.stop()
         self.book.close()

@@ -29,4 +29,16 @@ class FoxgloveConfig(BaseModel):
         default=30.0, ge=0, description="images forwarded per key and second at most (0: every one)"
     )
     depth: int = Field(default=64, ge=1, description="samples per key kept between bus and server (images keep 1)")
+    forward_delay_ms: float = Field(
+        default=1.0,
+        ge=0,
+        le=100,
+        description="wait after a sample arrives before forwarding it, so the bus's own subscribers go first (ms)",
+    )
+    nice: int = Field(
+        default=10,
+        ge=0,
+        le=19,
+        description="niceness added to every thread of the bridge: a viewer yields the CPU to the control loop (0: none)",
+    )
     robot: str = Field(default=DEFAULT_ROBOT, description="icub-models robot whose URDF is served")

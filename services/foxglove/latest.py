@@ -9,6 +9,7 @@ dropped and counted. Keys nobody watches are not stored at all (``wanted``).
 from __future__ import annotations
 
 import threading
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -41,10 +42,13 @@ class LatestSlots:
             slot.append(payload)
         self._ready.set()
 
-    def take(self, timeout_s: float) -> list[Sample]:
-        """Everything stored, oldest first per key (waits up to ``timeout_s`` for something)."""
+    def take(self, timeout_s: float, settle_s: float = 0.0) -> list[Sample]:
+        """Everything stored, oldest first per key (waits up to ``timeout_s`` for something, then
+        ``settle_s`` more, so that what arrives meanwhile is taken in the same batch)."""
         if not self._ready.wait(timeout_s):
             return []
+        if settle_s > 0:
+            time.sleep(settle_s)
         with self._lock:
             self._ready.clear()
             out = [Sample(key, payload) for key, slot in self._slots.items() for payload in slot]

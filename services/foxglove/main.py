@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 import threading
 from pathlib import Path
@@ -37,6 +38,7 @@ def run(bus: Bus, cfg: FoxgloveConfig, stop: threading.Event) -> None:
     from services.foxglove.bridge import Bridge
 
     foxglove.set_log_level(logging.getLogger("surrogate").getEffectiveLevel())  # client (dis)connections
+    lower_priority(cfg.nice)
     bridge = Bridge(bus, cfg)
     assets = _asset_server(bridge.files, cfg) if cfg.assets_port else None
     bus.ready()
@@ -53,6 +55,26 @@ def run(bus: Bus, cfg: FoxgloveConfig, stop: threading.Event) -> None:
         if assets is not None:
             assets.stop()
         log.info("foxglove bridge: %s", bridge.summary())
+
+
+def lower_priority(niceness: int) -> None:
+    """Add ``niceness`` to every thread of this process (Linux keeps one per thread, and the
+    bus's threads exist already); threads started later inherit it from their starter. The
+    bridge is a viewer, never part of the control loop: when the 2 cores are contended, the
+    loop's processes run first."""
+    if niceness <= 0:
+        return
+    tasks = Path("/proc/self/task")
+    if not tasks.is_dir():  # not Linux: a process-wide niceness
+        os.nice(niceness)
+        return
+    for task in tasks.iterdir():
+        tid = int(task.name)
+        try:
+            os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + niceness))
+        except (ProcessLookupError, PermissionError):  # the thread ended meanwhile
+            continue
+    log.info("bridge threads niced by %d (a viewer yields to the control loop)", niceness)
 
 
 def _asset_server(files: PackageFiles, cfg: FoxgloveConfig) -> AssetServer:
