@@ -13,11 +13,14 @@ Threads and what each may cost:
 - the forwarding thread (:meth:`Bridge.forward`) wakes when a sample is stored, waits
   ``forward_delay_ms`` (the bus's other subscribers handle the same sample at that moment: the
   viewer's work comes after theirs, not beside it, and what arrives meanwhile goes in one batch),
-  then reads each sample's sim-time stamp (validating small messages), hands it to the SDK (``Channel.log``: a non-blocking copy into each
-  subscribed client's queue) and broadcasts the sim time;
+  then reads each sample's sim-time stamp (validating small messages), hands it to the SDK
+  (``Channel.log``: a non-blocking copy into each subscribed client's queue) and broadcasts the
+  sim time;
 - the SDK's own runtime writes to each client; a client that stops reading has its queue
   bounded by ``message_backlog_size`` (the SDK drops the oldest data message when it is full), so
   it keeps the newest messages and never holds up another client.
+
+All of them run niced (``--nice``, :func:`services.foxglove.main.lower_priority`): a viewer.
 """
 
 from __future__ import annotations

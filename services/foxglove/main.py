@@ -72,7 +72,7 @@ def lower_priority(niceness: int) -> None:
         tid = int(task.name)
         try:
             os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + niceness))
-        except (ProcessLookupError, PermissionError):  # the thread ended meanwhile
+        except ProcessLookupError:  # the thread ended meanwhile
             continue
     log.info("bridge threads niced by %d (a viewer yields to the control loop)", niceness)
 
