@@ -7,7 +7,10 @@
    client subscribed to both keys, reading everything); ``stalled`` (the same client stopped with
    SIGSTOP after subscribing, so it reads nothing while the bridge forwards ~60 MB/s towards it).
    Target: ``stalled`` within 10 % of ``bridge_idle`` (p50 and p99; the bridge's own CPU on
-   these 2 cores is ``bridge_idle`` against ``no_bridge``).
+   these 2 cores is ``bridge_idle`` against ``no_bridge``). Also the CPU seconds the router and
+   the bridge spent per run, per thread group (``cpu_s_per_run``, :mod:`_foxglove_cpu`), and
+   ``--bridge-args`` to run the bridge with other flags (before/after: ``--nice 0
+   --forward-delay-ms 0``).
 2. ``demo``: the demo stack (``compose/demo.yaml`` with its ``foxglove`` service) running; a bus
    probe (its own process) stamps when each joint state and camera frame reaches a plain bus
    subscriber, a Foxglove WebSocket client (this process) when it reaches it; matched by key
@@ -16,6 +19,7 @@
 Clocks: ``time.monotonic_ns()`` is system-wide on Linux, so both processes read the same clock.
 
   python benchmarks/foxglove_bridge.py [--count 600] [--repeats 3] [--demo-seconds 20] [--json PATH]
+      [--skip-demo] [--bridge-args "FLAGS"]
 """
 
 from __future__ import annotations
