@@ -5,7 +5,9 @@ loopback. At 200 Hz the sender stamps ``time.monotonic_ns()`` (system-wide on Li
 processes read the same clock), builds the message (pydantic validation), serialises and
 publishes it; the receiver decodes and validates it and reads the clock again in its callback.
 ``small`` is a ~300-byte ``JointState`` on ``sim/joint_states``; ``large`` a 320x240 rgb8
-frame's bytes in a ``CompressedImage`` on ``sim/camera/rgb`` (307 KB of JSON). The same payload sizes go through a bare
+frame's bytes in a ``CompressedImage`` on ``sim/camera/rgb``: 230 KB of attachment beside 140 bytes
+of JSON on the wire (``services.attachment``; 307 KB in the standard base64 JSON form). Payloads
+of the same sizes as the typed samples on the wire (JSON plus attachment) go through a bare
 zenoh-python publisher/subscriber in the same run, interleaved, as the reference
 (``services.bus.BareZenoh``: the same client session with nothing of the bus on top).
 A last phase measures back-to-back ping-pong (round trip / 2, typed ``JointCommand`` both ways,
@@ -103,6 +105,16 @@ def large_message(stamp_ns: int, seq: int, data: bytes):  # type: ignore[no-unty
     header = Header(stamp_ns=stamp_ns, frame_id="camera_optical", seq=seq)
     # sim/camera/rgb carries CompressedImage now; the bytes keep the size of a raw frame
     return CompressedImage(**CompressedImage.stamp_fields(header), format="jpeg", data=data)
+
+
+def wire_size(name: str, message) -> int:  # type: ignore[no-untyped-def]
+    """Bytes a typed publisher puts on the wire for ``message``: its JSON plus its attachment."""
+    from schemas.registry import DEFAULT_NAMESPACE, topic
+    from services.codec import encode_parts
+
+    t = topic(name)
+    payload, attachment = encode_parts(t, t.key(DEFAULT_NAMESPACE), message)
+    return len(payload) + (len(attachment.data or b"") if attachment is not None else 0)
 
 
 # -- receiver (child process) -------------------------------------------------------------------
@@ -244,8 +256,8 @@ def _run(count: int, endpoint: str, tmp: Path, ping: bool = True) -> dict[str, l
         pixels = image_bytes()
         raw_small = raw.publisher(RAW_KEYS["small"], express=True)
         raw_large = raw.publisher(RAW_KEYS["large"])
-        small_size = len(small_message(time.monotonic_ns(), count).model_dump_json())
-        large_size = len(large_message(time.monotonic_ns(), count, pixels).model_dump_json())
+        small_size = wire_size("sim/joint_states", small_message(time.monotonic_ns(), count))
+        large_size = wire_size("sim/camera/rgb", large_message(time.monotonic_ns(), count, pixels))
         filler_small, filler_large = b"x" * (small_size - 8), b"x" * (large_size - 8)
 
         send_ns: dict[str, list[int]] = {label: [] for label in RECEIVED}

@@ -17,7 +17,8 @@ from pathlib import Path
 import zenoh
 
 from schemas.registry import DEFAULT_NAMESPACE, QueuePolicy, Topic
-from services.bus_api import Bus, BusError, LivelinessCallback, RawCallback
+from services.attachment import Attachment, attached_field, attachment_encoding
+from services.bus_api import Bus, BusError, LivelinessCallback, SampleFeed, SplitRawCallback
 from services.config import BusConfig
 
 log = logging.getLogger("surrogate.bus")
@@ -98,6 +99,7 @@ class ZenohBus(Bus):
             hint = " (is a router running? start one with `surrogate router`)" if cfg.mode == "client" else ""
             raise BusError(f"could not open a Zenoh session ({cfg.describe()}): {exc}{hint}") from exc
         self._publishers: dict[str, zenoh.Publisher] = {}
+        self._encodings: dict[str, zenoh.Encoding] = {}
         self._raw_cancellers: list[Callable[[], None]] = []
         self._lock = threading.Lock()
         self._closed = False
@@ -133,8 +135,16 @@ class ZenohBus(Bus):
     def put_raw(self, key: str, payload: bytes, topic: Topic | None = None) -> None:
         self._zenoh_publisher(key, topic).put(payload)
 
-    def subscribe_raw(self, key_expr: str, callback: RawCallback) -> Callable[[], None]:
-        """Every sample under ``key_expr``, undecoded, delivered in order on a dedicated thread.
+    def put_attached(self, key: str, payload: bytes, attachment: Attachment, topic: Topic | None = None) -> None:
+        encoding = self._encodings.get(attachment.field)
+        if encoding is None:
+            encoding = self._encodings[attachment.field] = zenoh.Encoding(attachment_encoding(attachment.field))
+        self._zenoh_publisher(key, topic).put(payload, encoding=encoding, attachment=attachment.data)
+
+    def subscribe_raw_split(self, key_expr: str, callback: SplitRawCallback) -> Callable[[], None]:
+        """Every sample under ``key_expr``, undecoded, delivered in order on a dedicated thread,
+        as ``(key, payload, attachment, encoding)``; :meth:`subscribe_raw` puts a sample in the
+        attachment form back together there, never on Zenoh's receive thread.
 
         Raw subscriptions carry everything (the recorder subscribes to ``**``), so they are fed
         through a Rust FIFO that a Python thread drains: zenoh's receive thread then never waits
@@ -153,7 +163,10 @@ class ZenohBus(Bus):
                 except zenoh.ZError:  # undeclared and empty
                     return
                 try:
-                    callback(str(sample.key_expr), sample.payload.to_bytes())
+                    encoding = str(sample.encoding)
+                    attachment = sample.attachment if attached_field(encoding) is not None else None
+                    data = attachment.to_bytes() if attachment is not None else None
+                    callback(str(sample.key_expr), sample.payload.to_bytes(), data, encoding)
                 except Exception:  # a consumer bug must not stop the subscription
                     log.exception("raw subscriber of %s failed on a sample from %s", full_expr, sample.key_expr)
 
@@ -172,16 +185,27 @@ class ZenohBus(Bus):
         self._raw_cancellers.append(cancel)
         return cancel
 
-    def _attach(self, key_expr: str, feed: RawCallback) -> Callable[[], None]:
+    def _attach(self, key_expr: str, feed: SampleFeed, binary: bool = False) -> Callable[[], None]:
         """``feed`` runs on Zenoh's receive task itself (``indirect=False``): it only appends to the
         delivery inbox, and running it there keeps the arrival order across subscriptions, which
         zenoh-python's default (each callback subscriber on a thread of its own) loses (measured:
-        a key's sample published after another key's arrived before it in half the cases)."""
+        a key's sample published after another key's arrived before it in half the cases). Only a
+        ``binary`` subscription reads the encoding (~1.5 µs a sample) for the attachment form."""
 
         def on_sample(sample: zenoh.Sample) -> None:
-            feed(str(sample.key_expr), sample.payload.to_bytes())
+            feed(str(sample.key_expr), sample.payload.to_bytes(), None)
 
-        sub = self.session.declare_subscriber(key_expr, zenoh.handlers.Callback(on_sample, indirect=False))
+        def on_binary_sample(sample: zenoh.Sample) -> None:
+            field = attached_field(str(sample.encoding))
+            if field is None:
+                feed(str(sample.key_expr), sample.payload.to_bytes(), None)
+                return
+            attachment = sample.attachment
+            data = attachment.to_bytes() if attachment is not None else None
+            feed(str(sample.key_expr), sample.payload.to_bytes(), Attachment(field, data))
+
+        handler = zenoh.handlers.Callback(on_binary_sample if binary else on_sample, indirect=False)
+        sub = self.session.declare_subscriber(key_expr, handler)
         return sub.undeclare
 
     # -- liveliness ------------------------------------------------------------------------

@@ -8,7 +8,9 @@ by a spelled-out key; the bus adds the namespace.
 from __future__ import annotations
 
 import abc
+import logging
 import threading
+from collections import Counter
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Generic, TypeVar
 
@@ -23,18 +25,28 @@ from schemas.registry import (
     split_namespace,
     topic,
 )
-from services.codec import encode
+from services.attachment import Attachment, AttachmentError, attachment_encoding, binary_field, standard_json
+from services.codec import encode_parts
 from services.delivery import Delivery
 from services.key_match import key_matches
-from services.subscription import Received, Subscription
+from services.subscription import RateLimitedLog, Received, Subscription
 
 if TYPE_CHECKING:
     from services.clock import SimClock
 
 M = TypeVar("M", bound=Message)
 
+log = logging.getLogger("surrogate.bus")
+
 RawCallback = Callable[[str, bytes], None]
-"""``(key, payload)`` for raw subscriptions (recorder, echo)."""
+"""``(key, payload)`` for raw subscriptions (recorder, echo): the payload in the standard JSON
+form, a sample in the attachment form put back together (:func:`services.attachment.standard_json`)."""
+SplitRawCallback = Callable[[str, bytes, bytes | None, str], None]
+"""``(key, payload, attachment, encoding)``: a sample as it travelled, for a consumer that splices
+lazily (``standard_json(payload, attachment, encoding)`` when it needs the standard form)."""
+SampleFeed = Callable[[str, bytes, Attachment | None], None]
+"""``(key, payload, attachment)`` from a transport to the bus: the attachment ``None`` for a sample
+in the standard form."""
 LivelinessCallback = Callable[[str, bool], None]
 """``(service, alive)`` when a liveliness token appears or goes."""
 
@@ -58,8 +70,12 @@ class Publisher(Generic[M]):
         return Header(stamp_ns=stamp_ns, frame_id=frame_id, seq=seq)
 
     def publish(self, message: M) -> None:
-        payload = encode(self.topic, self.key, message)
-        self._bus.put_raw(self.key, payload, self.topic)
+        """Send ``message``; in the attachment form if its model has a binary field."""
+        payload, attachment = encode_parts(self.topic, self.key, message)
+        if attachment is None:
+            self._bus.put_raw(self.key, payload, self.topic)
+        else:
+            self._bus.put_attached(self.key, payload, attachment, self.topic)
         self.published += 1
 
 
@@ -93,6 +109,9 @@ class Bus(abc.ABC):
         self._clock_lock = threading.Lock()
         self._ready = False
         self._ready_callbacks: list[Callable[[], None]] = []
+        self.raw_rejected: Counter[str] = Counter()
+        """Samples per key a raw subscription could not put back into the standard form."""
+        self._log_raw_rejected = RateLimitedLog(log, logging.WARNING)
 
     # -- readiness -------------------------------------------------------------------------------
     def ready(self) -> None:
@@ -159,7 +178,11 @@ class Bus(abc.ABC):
             self._check_may_read(f"a subscription to {key_expr}", [key_expr])
         sub: Subscription[Message] = Subscription(key_expr, self.namespace, t.policy, depth, callback)
         delivery = self._delivery
-        detach = self._attach(key_expr, lambda key, payload: delivery.put(sub, key, payload))
+        detach = self._attach(
+            key_expr,
+            lambda key, payload, attachment: delivery.put(sub, key, payload, attachment),
+            binary=binary_field(t.model) is not None,
+        )
 
         def close() -> None:
             detach()
@@ -183,11 +206,40 @@ class Bus(abc.ABC):
 
     # -- raw API (recorder, replay, echo) -----------------------------------------------------
     def subscribe_raw(self, key_expr: str, callback: RawCallback) -> Callable[[], None]:
-        """Every sample under ``key_expr`` (``**`` is relative to the namespace), undecoded.
-        Returns a function that cancels the subscription. Refused for a ``service`` whose
-        expression matches an evaluation-only key (the recorder is an evaluator)."""
+        """Every sample under ``key_expr`` (``**`` is relative to the namespace), undecoded, in
+        the standard JSON form. Returns a function that cancels the subscription. Refused for a
+        ``service`` whose expression matches an evaluation-only key (the recorder is an
+        evaluator). A sample in the attachment form that cannot be put together is counted in
+        :attr:`raw_rejected`, logged and skipped."""
+
+        def split(key: str, payload: bytes, attachment: bytes | None, encoding: str) -> None:
+            standard = self.standard_or_count(key, payload, attachment, encoding)
+            if standard is not None:
+                callback(key, standard)
+
+        return self.subscribe_raw_split(key_expr, split)
+
+    def subscribe_raw_split(self, key_expr: str, callback: SplitRawCallback) -> Callable[[], None]:
+        """As :meth:`subscribe_raw`, the samples as they travelled: ``(key, payload, attachment,
+        encoding)``, for a consumer that splices only what it passes on."""
         self.check_raw_expression(key_expr)
-        return self._attach(f"{self.namespace}/{key_expr}", callback)
+
+        def feed(key: str, payload: bytes, attachment: Attachment | None) -> None:
+            if attachment is None:
+                callback(key, payload, None, "")
+            else:
+                callback(key, payload, attachment.data, attachment_encoding(attachment.field))
+
+        return self._attach(f"{self.namespace}/{key_expr}", feed, binary=True)
+
+    def standard_or_count(self, key: str, payload: bytes, attachment: bytes | None, encoding: str) -> bytes | None:
+        """:func:`services.attachment.standard_json`, or ``None`` (counted, logged) if it fails."""
+        try:
+            return standard_json(payload, attachment, encoding)
+        except AttachmentError as exc:
+            self.raw_rejected[key] += 1
+            self._log_raw_rejected(key, f"raw sample on {key} skipped: {exc.reason}", self.raw_rejected[key], exc.kind)
+            return None
 
     def check_raw_expression(self, key_expr: str) -> None:
         """Raise :class:`EvaluationOnlyError` if this session may not read ``key_expr``."""
@@ -201,8 +253,13 @@ class Bus(abc.ABC):
         """Send bytes on a concrete, fully qualified key (no validation: replay, tests)."""
 
     @abc.abstractmethod
-    def _attach(self, key_expr: str, feed: RawCallback) -> Callable[[], None]:
-        """Deliver every sample matching ``key_expr`` to ``feed``; return the canceller."""
+    def put_attached(self, key: str, payload: bytes, attachment: Attachment, topic: Topic | None = None) -> None:
+        """Send a sample in the attachment form (:mod:`services.attachment`) on a concrete key."""
+
+    @abc.abstractmethod
+    def _attach(self, key_expr: str, feed: SampleFeed, binary: bool = False) -> Callable[[], None]:
+        """Deliver every sample matching ``key_expr`` to ``feed``; return the canceller. ``binary``:
+        the samples may come in the attachment form (else the transport may skip looking)."""
 
     def relative(self, key: str) -> str | None:
         return split_namespace(key, self.namespace)

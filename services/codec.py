@@ -1,4 +1,8 @@
-"""Encoding and decoding of registry messages: JSON bytes on the wire, validated on the way in."""
+"""Encoding and decoding of registry messages: JSON bytes on the wire, validated on the way in.
+
+A message with a binary field may travel in the attachment form (:mod:`services.attachment`):
+the JSON of its other fields plus the field's bytes beside it; :func:`encode_parts` produces it,
+:func:`decode` takes both forms."""
 
 from __future__ import annotations
 
@@ -9,6 +13,7 @@ from pydantic import ValidationError
 
 from schemas.base import Message
 from schemas.registry import KeyError_, Topic, split_namespace, topic_for_key
+from services.attachment import Attachment, AttachmentError, binary_field, joined_object, split, standard_size
 
 
 class DecodeError(ValueError):
@@ -50,6 +55,22 @@ def encode(topic: Topic, key: str, message: Message) -> bytes:
     return payload
 
 
+def encode_parts(topic: Topic, key: str, message: Message) -> tuple[bytes, Attachment | None]:
+    """``(payload, attachment)`` for ``key``: the attachment form if the topic's model has a
+    binary field (its bytes beside the JSON of the rest), else the standard JSON and ``None``.
+    The size limit applies to the standard form either way."""
+    field = binary_field(topic.model)
+    if field is None:
+        return encode(topic, key, message), None
+    if type(message) is not topic.model:
+        raise EncodeError(f"{key}: expected {topic.model.__name__}, got {type(message).__name__}")
+    payload, data = split(message, field)
+    size = standard_size(len(payload), field, len(data))
+    if size > topic.max_payload_bytes:
+        raise EncodeError(f"{key}: payload of {size} bytes exceeds the limit of {topic.max_payload_bytes}")
+    return payload, Attachment(field, data)
+
+
 def _summarise(error: ValidationError) -> str:
     parts = []
     for item in error.errors(include_url=False)[:3]:
@@ -71,18 +92,39 @@ def _route(key: str, namespace: str) -> tuple[Topic, str | None]:
     return topic, matched if isinstance(matched, str) else None
 
 
-def decode(key: str, payload: bytes, namespace: str) -> Decoded:
-    """Decode and validate a payload received on ``key``; raises :class:`DecodeError`."""
+def decode(key: str, payload: bytes, namespace: str, attachment: Attachment | None = None) -> Decoded:
+    """Decode and validate a payload received on ``key``, with the ``attachment`` a sample in
+    the attachment form carries (``None``: the standard form); raises :class:`DecodeError`."""
     try:
         topic, param = _route(key, namespace)
     except KeyError_ as exc:
         raise DecodeError(key, str(exc), "unknown_key") from None
-    if len(payload) > topic.max_payload_bytes:
-        reason = f"payload of {len(payload)} bytes exceeds the limit of {topic.max_payload_bytes}"
+    size = len(payload)
+    if attachment is not None and attachment.data is not None:
+        size = standard_size(size, attachment.field, len(attachment.data))
+    if size > topic.max_payload_bytes:
+        reason = f"payload of {size} bytes exceeds the limit of {topic.max_payload_bytes}"
         raise DecodeError(key, reason, "too_large")
+    validator = topic.model.__pydantic_validator__
     try:
-        message = topic.model.__pydantic_validator__.validate_json(payload)  # model_validate_json minus its wrapper
+        if attachment is None:
+            message = validator.validate_json(payload)  # model_validate_json minus its wrapper
+        else:
+            message = validator.validate_python(_joined(topic, payload, attachment))
+    except AttachmentError as exc:
+        raise DecodeError(
+            key, f"invalid {topic.model.__name__} in the attachment form: {exc.reason}", exc.kind
+        ) from None
     except ValidationError as exc:
         kind = str(exc.errors(include_url=False)[0]["type"]) if exc.error_count() else "invalid"
         raise DecodeError(key, f"invalid {topic.model.__name__}: {_summarise(exc)}", kind) from None
     return Decoded(key=key, topic=topic, param=param, message=message)
+
+
+def _joined(topic: Topic, payload: bytes, attachment: Attachment) -> dict[str, object]:
+    if binary_field(topic.model) != attachment.field:
+        raise AttachmentError(
+            f"the attachment holds {attachment.field!r}, which is not the binary field of {topic.model.__name__}",
+            "attachment_field",
+        )
+    return joined_object(payload, attachment)

@@ -43,6 +43,7 @@ import time
 from collections import deque
 
 from schemas.registry import QueuePolicy
+from services.attachment import Attachment
 from services.subscription import Subscription
 
 log = logging.getLogger("surrogate.bus")
@@ -50,8 +51,10 @@ CALLBACK_BACKLOG = 8
 """Samples of one ``latest`` key a callback may have waiting before the oldest are skipped: enough
 for a consumer descheduled for a few periods on a loaded machine, little for a sustained overload."""
 INLINE_CALLBACK_MAX_BYTES = 16 * 1024
-"""Largest payload whose callback may run on the receive thread: decoding a camera frame there
-(~200 µs for 300 KB of base64) would delay every small message behind it."""
+"""Largest JSON payload whose callback may run on the receive thread: decoding a camera frame's
+base64 there (~200 µs for 300 KB) would delay every small message behind it. A frame in the
+attachment form (:mod:`services.attachment`) has a small JSON payload and decodes in ~15 µs
+whatever its attachment's size (no base64), so only its JSON counts."""
 INLINE_BUDGET_NS = 1_000_000
 """A callback run longer than this (wall time, decoding included) sends its subscription back to
 the delivery thread for a probation."""
@@ -62,13 +65,21 @@ MAX_PROBATION_SAMPLES = 65_536
 
 
 class _Entry:
-    __slots__ = ("key", "payload", "receive_ns", "sub", "superseded")
+    __slots__ = ("attachment", "key", "payload", "receive_ns", "sub", "superseded")
 
-    def __init__(self, sub: Subscription, key: str, payload: bytes, receive_ns: int) -> None:  # type: ignore[type-arg]
+    def __init__(
+        self,
+        sub: Subscription,  # type: ignore[type-arg]
+        key: str,
+        payload: bytes,
+        receive_ns: int,
+        attachment: Attachment | None,
+    ) -> None:
         self.sub = sub
         self.key = key
         self.payload = payload
         self.receive_ns = receive_ns
+        self.attachment = attachment
         self.superseded = False
 
 
@@ -118,12 +129,12 @@ class Delivery:
             self._thread = threading.Thread(target=self._run, name=name, daemon=True)
             self._thread.start()
 
-    def put(self, sub: Subscription, key: str, payload: bytes) -> None:  # type: ignore[type-arg]
+    def put(self, sub: Subscription, key: str, payload: bytes, attachment: Attachment | None = None) -> None:  # type: ignore[type-arg]
         """Called on the transport's receive thread: never decodes a large payload, never waits
         for a callback that has not proven short."""
         receive_ns = time.time_ns()
         if not self.threaded:
-            sub.feed(key, payload, receive_ns)
+            sub.feed(key, payload, receive_ns, attachment)
             return
         with self._lock:
             if self._closed:
@@ -132,11 +143,11 @@ class Delivery:
                 self._undelivered = 1
                 entry = None
             else:
-                entry = self._admit(sub, key, payload, receive_ns)
+                entry = self._admit(sub, key, payload, receive_ns, attachment)
                 if entry is None:
                     return
         if entry is None:
-            self._feed(sub, key, payload, receive_ns, inline=True)
+            self._feed(sub, key, payload, receive_ns, attachment, inline=True)
         else:
             self._inbox.put(entry)
 
@@ -150,7 +161,14 @@ class Delivery:
         probation = self._probation.get(id(sub))
         return probation is not None and probation.left == 0
 
-    def _admit(self, sub: Subscription, key: str, payload: bytes, receive_ns: int) -> _Entry | None:  # type: ignore[type-arg]
+    def _admit(
+        self,
+        sub: Subscription,  # type: ignore[type-arg]
+        key: str,
+        payload: bytes,
+        receive_ns: int,
+        attachment: Attachment | None,
+    ) -> _Entry | None:
         """Queue a sample for the delivery thread (under ``_lock``); ``None`` if it was dropped."""
         pending = self._pending.setdefault(id(sub), deque())
         latest = sub.policy is QueuePolicy.LATEST
@@ -163,16 +181,24 @@ class Delivery:
             else:
                 sub.count_dropped(key)
                 return None
-        entry = _Entry(sub, key, payload, receive_ns)
+        entry = _Entry(sub, key, payload, receive_ns, attachment)
         pending.append(entry)
         self._undelivered += 1
         return entry
 
-    def _feed(self, sub: Subscription, key: str, payload: bytes, receive_ns: int, inline: bool) -> None:  # type: ignore[type-arg]
+    def _feed(
+        self,
+        sub: Subscription,  # type: ignore[type-arg]
+        key: str,
+        payload: bytes,
+        receive_ns: int,
+        attachment: Attachment | None,
+        inline: bool,
+    ) -> None:
         with self._feed_lock:
             start = time.perf_counter_ns()
             try:
-                sub.feed(key, payload, receive_ns)
+                sub.feed(key, payload, receive_ns, attachment)
             except Exception:  # feed never raises; a bug here must not end delivery
                 log.exception("delivering a sample of %s failed", key)
             took_ns = time.perf_counter_ns() - start
@@ -214,7 +240,7 @@ class Delivery:
                 pending = self._pending.get(id(entry.sub))
                 if pending:
                     pending.popleft()
-            self._feed(entry.sub, entry.key, entry.payload, entry.receive_ns, inline=False)
+            self._feed(entry.sub, entry.key, entry.payload, entry.receive_ns, entry.attachment, inline=False)
 
     def forget(self, sub: Subscription) -> None:  # type: ignore[type-arg]
         """Drop what waits for a closed subscription."""

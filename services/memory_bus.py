@@ -1,18 +1,22 @@
 """An in-memory bus with the Zenoh bus's interface, for unit tests of service loops.
 
 Messages go through the same encode → bytes → decode path as on the wire, delivered
-synchronously in the publishing thread. Several :class:`MemoryBus` objects on one
+synchronously in the publishing thread; a message with a binary field travels in the attachment
+form (:mod:`services.attachment`) to typed subscriptions and reaches raw ones in the standard JSON
+form, as on Zenoh. Several :class:`MemoryBus` objects on one
 :class:`MemoryNetwork` see each other, like sessions on one router. Never the only test of
 something that crosses the wire: integration tests use the real router.
 """
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from collections.abc import Callable
 
 from schemas.registry import DEFAULT_NAMESPACE, Topic
-from services.bus_api import Bus, LivelinessCallback, RawCallback
+from services.attachment import Attachment, AttachmentError, attachment_encoding, standard_json
+from services.bus_api import Bus, LivelinessCallback, SampleFeed
 from services.key_match import key_matches
 
 
@@ -21,21 +25,25 @@ class MemoryNetwork:
 
     def __init__(self) -> None:
         self._lock = threading.RLock()
-        self._subscribers: list[tuple[str, RawCallback]] = []
+        self._subscribers: list[tuple[str, SampleFeed]] = []
         self._tokens: dict[str, int] = {}
         self._watchers: list[Callable[[str, bool], None]] = []
         self._services: dict[str, Callable[[bytes], bytes]] = {}
         self.log: list[tuple[str, bytes]] = []
-        """Every put, in order (for assertions)."""
+        """Every put, in order, in the standard JSON form (for assertions)."""
 
-    def put(self, key: str, payload: bytes) -> None:
+    def put(self, key: str, payload: bytes, attachment: Attachment | None = None) -> None:
+        standard = payload
+        if attachment is not None:
+            with contextlib.suppress(AttachmentError):  # a malformed sample (tests): logged as it was sent
+                standard = standard_json(payload, attachment.data, attachment_encoding(attachment.field))
         with self._lock:
-            self.log.append((key, payload))
+            self.log.append((key, standard))
             targets = [cb for expr, cb in self._subscribers if key_matches(expr, key)]
         for callback in targets:
-            callback(key, payload)
+            callback(key, payload, attachment)
 
-    def attach(self, key_expr: str, callback: RawCallback) -> Callable[[], None]:
+    def attach(self, key_expr: str, callback: SampleFeed) -> Callable[[], None]:
         entry = (key_expr, callback)
         with self._lock:
             self._subscribers.append(entry)
@@ -107,7 +115,10 @@ class MemoryBus(Bus):
     def put_raw(self, key: str, payload: bytes, topic: Topic | None = None) -> None:
         self.network.put(key, payload)
 
-    def _attach(self, key_expr: str, feed: RawCallback) -> Callable[[], None]:
+    def put_attached(self, key: str, payload: bytes, attachment: Attachment, topic: Topic | None = None) -> None:
+        self.network.put(key, payload, attachment)
+
+    def _attach(self, key_expr: str, feed: SampleFeed, binary: bool = False) -> Callable[[], None]:
         cancel = self.network.attach(key_expr, feed)
         self._cancellers.append(cancel)
         return cancel

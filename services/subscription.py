@@ -8,7 +8,8 @@ The queue policy comes from the registry (:class:`schemas.registry.QueuePolicy`)
   dropped, counted and logged as an error (a consumer that slow is a bug to fix, not to hide).
 
 Samples arrive as bytes (:meth:`Subscription.feed`, called in arrival order by the bus's delivery:
-on Zenoh's receive thread only when that is short, see :mod:`services.delivery`) and are decoded
+on Zenoh's receive thread only when that is short, see :mod:`services.delivery`; a sample in the
+attachment form, :mod:`services.attachment`, brings its binary field's bytes beside) and are decoded
 only when consumed: by :meth:`recv`, :meth:`drain` and :meth:`latest` on the consumer's thread, or
 just before a callback runs. A
 ``latest`` sample that is replaced unread is never decoded, so a 1.6 MB camera frame nobody looks
@@ -30,6 +31,7 @@ from typing import Generic, TypeVar
 
 from schemas.base import Message
 from schemas.registry import QueuePolicy
+from services.attachment import Attachment
 from services.codec import DecodeError, decode
 
 log = logging.getLogger("surrogate.bus")
@@ -56,6 +58,7 @@ class RawSample:
     key: str
     payload: bytes
     receive_ns: int
+    attachment: Attachment | None = None
 
 
 class RateLimitedLog:
@@ -107,9 +110,11 @@ class Subscription(Generic[M]):
         self._closer: Callable[[], None] | None = None
 
     # -- delivery side ----------------------------------------------------------------------
-    def feed(self, key: str, payload: bytes, receive_ns: int | None = None) -> None:
+    def feed(
+        self, key: str, payload: bytes, receive_ns: int | None = None, attachment: Attachment | None = None
+    ) -> None:
         """One sample, in arrival order; never raises. A callback runs here (decoded first)."""
-        raw = RawSample(key, payload, time.time_ns() if receive_ns is None else receive_ns)
+        raw = RawSample(key, payload, time.time_ns() if receive_ns is None else receive_ns, attachment)
         if self.callback is not None:
             with self._cond:
                 self.received += 1
@@ -153,7 +158,7 @@ class Subscription(Generic[M]):
         if cached is not None and cached[0] is raw:  # read by latest() already: counted once
             return cached[1]
         try:
-            decoded = decode(raw.key, raw.payload, self.namespace)
+            decoded = decode(raw.key, raw.payload, self.namespace, raw.attachment)
         except DecodeError as exc:
             with self._cond:
                 self.rejected[raw.key] += 1
