@@ -5,9 +5,9 @@ loopback. At 200 Hz the sender stamps ``time.monotonic_ns()`` (system-wide on Li
 processes read the same clock), builds the message (pydantic validation), serialises and
 publishes it; the receiver decodes and validates it and reads the clock again in its callback.
 ``small`` is a ~300-byte ``JointState`` on ``sim/joint_states``; ``large`` a 320x240 rgb8
-frame's bytes in a ``CompressedImage`` on ``sim/camera/rgb``: 230 KB of attachment beside 140 bytes
-of JSON on the wire (``services.attachment``; 307 KB in the standard base64 JSON form). Payloads
-of the same sizes as the typed samples on the wire (JSON plus attachment) go through a bare
+frame's bytes in a ``CompressedImage`` on ``sim/camera/rgb``: 230 KB of payload with 140 bytes of
+JSON as the attachment on the wire (``services.binary_form``; 307 KB in the standard base64 JSON
+form). Payloads of the same sizes as the typed samples on the wire (bytes plus JSON) go through a bare
 zenoh-python publisher/subscriber in the same run, interleaved, as the reference
 (``services.bus.BareZenoh``: the same client session with nothing of the bus on top).
 A last phase measures back-to-back ping-pong (round trip / 2, typed ``JointCommand`` both ways,
@@ -108,13 +108,48 @@ def large_message(stamp_ns: int, seq: int, data: bytes):  # type: ignore[no-unty
 
 
 def wire_size(name: str, message) -> int:  # type: ignore[no-untyped-def]
-    """Bytes a typed publisher puts on the wire for ``message``: its JSON plus its attachment."""
+    """Bytes a typed publisher puts on the wire for ``message``: its JSON plus its binary field."""
     from schemas.registry import DEFAULT_NAMESPACE, topic
     from services.codec import encode_parts
 
     t = topic(name)
-    payload, attachment = encode_parts(t, t.key(DEFAULT_NAMESPACE), message)
-    return len(payload) + (len(attachment.data or b"") if attachment is not None else 0)
+    payload, binary = encode_parts(t, t.key(DEFAULT_NAMESPACE), message)
+    return len(payload) + (len(binary.data) if binary is not None else 0)
+
+
+def stage_costs(runs: int) -> dict[str, float]:
+    """Median µs of each step of the large message's way, each timed alone with a 5 ms sleep
+    between calls (as cold as at 200 Hz), in the standard base64 JSON form and the binary
+    form: where the typed path's time goes beside the raw path's copy."""
+    from schemas.registry import DEFAULT_NAMESPACE, topic
+    from services.binary_form import binary_encoding, standard_json
+    from services.codec import decode, encode, encode_parts
+
+    t = topic("sim/camera/rgb")
+    key = t.key(DEFAULT_NAMESPACE)
+    pixels = image_bytes()
+    message = large_message(1, 1, pixels)
+    standard = encode(t, key, message)
+    payload, binary = encode_parts(t, key, message)
+    assert binary is not None
+    data = binary.data
+    steps: dict[str, Callable[[], object]] = {
+        "build": lambda: large_message(1, 1, pixels),
+        "encode_base64_json": lambda: encode(t, key, message),
+        "encode_binary_form": lambda: encode_parts(t, key, message),
+        "decode_base64_json": lambda: decode(key, standard, DEFAULT_NAMESPACE),
+        "decode_binary_form": lambda: decode(key, payload, DEFAULT_NAMESPACE, binary),
+        "splice_standard_json": lambda: standard_json(data, payload, binary_encoding(binary.field)),
+        "copy_frame_bytes": lambda: bytes(bytearray(data)),
+    }
+    costs: dict[str, list[int]] = {name: [] for name in steps}
+    for _ in range(runs):
+        for name, step in steps.items():
+            time.sleep(0.005)
+            start = time.perf_counter_ns()
+            step()
+            costs[name].append(time.perf_counter_ns() - start)
+    return {name: round(statistics.median(values) / 1e3, 1) for name, values in costs.items()}
 
 
 # -- receiver (child process) -------------------------------------------------------------------
@@ -332,6 +367,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--stall-repeats", type=int, default=2, help="runs with a stopped camera subscriber, alternated with plain ones"
     )
+    parser.add_argument("--stage-runs", type=int, default=200, help="runs of each step timed alone (0: none)")
     parser.add_argument("--role", choices=["send", "receive", "stalled"], default="send", help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -343,6 +379,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     import tempfile
 
+    stages = stage_costs(args.stage_runs) if args.stage_runs else {}
     with tempfile.TemporaryDirectory() as tmp, router() as endpoint:
         latencies = run(args.count, endpoint, Path(tmp))
     # the stalled-subscriber comparison alternates plain and stalled runs, so both see the same
@@ -394,6 +431,7 @@ def main(argv: list[str] | None = None) -> int:
             }
             for label in ("small", "large")
         },
+        "large_stage_costs_us": stages,
         "rate_hz": RATE_HZ,
         "targets": {"small_p50_us": TARGET_SMALL_P50_US, "small_p99_us": TARGET_SMALL_P99_US},
         "meets_targets": stats["small"]["p50_us"] <= TARGET_SMALL_P50_US
@@ -425,6 +463,8 @@ def main(argv: list[str] | None = None) -> int:
         "sender, stamp to put returned (typed: building, validating, serialising) p50: "
         + ", ".join(f"{label} {send[label]['p50_us']:.0f} µs" for label in RECEIVED)
     )
+    if stages:
+        print("large message, each step alone, median µs: " + ", ".join(f"{k} {v:.0f}" for k, v in stages.items()))
     for label in ("small", "large"):
         st = figures["stalled_subscriber"][label]  # type: ignore[index]
         print(

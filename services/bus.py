@@ -17,7 +17,7 @@ from pathlib import Path
 import zenoh
 
 from schemas.registry import DEFAULT_NAMESPACE, QueuePolicy, Topic
-from services.attachment import Attachment, attached_field, attachment_encoding
+from services.binary_form import BinaryField, binary_encoding, payload_field
 from services.bus_api import Bus, BusError, LivelinessCallback, SampleFeed, SplitRawCallback
 from services.config import BusConfig
 
@@ -135,16 +135,18 @@ class ZenohBus(Bus):
     def put_raw(self, key: str, payload: bytes, topic: Topic | None = None) -> None:
         self._zenoh_publisher(key, topic).put(payload)
 
-    def put_attached(self, key: str, payload: bytes, attachment: Attachment, topic: Topic | None = None) -> None:
-        encoding = self._encodings.get(attachment.field)
+    def put_binary(self, key: str, payload: bytes, binary: BinaryField, topic: Topic | None = None) -> None:
+        """The bytes as the Zenoh payload and the JSON as the attachment (not the other way round:
+        a 230 KB attachment arrived ~160 µs later than the same bytes as the payload)."""
+        encoding = self._encodings.get(binary.field)
         if encoding is None:
-            encoding = self._encodings[attachment.field] = zenoh.Encoding(attachment_encoding(attachment.field))
-        self._zenoh_publisher(key, topic).put(payload, encoding=encoding, attachment=attachment.data)
+            encoding = self._encodings[binary.field] = zenoh.Encoding(binary_encoding(binary.field))
+        self._zenoh_publisher(key, topic).put(binary.data, encoding=encoding, attachment=payload)
 
     def subscribe_raw_split(self, key_expr: str, callback: SplitRawCallback) -> Callable[[], None]:
         """Every sample under ``key_expr``, undecoded, delivered in order on a dedicated thread,
         as ``(key, payload, attachment, encoding)``; :meth:`subscribe_raw` puts a sample in the
-        attachment form back together there, never on Zenoh's receive thread.
+        binary form back together there, never on Zenoh's receive thread.
 
         Raw subscriptions carry everything (the recorder subscribes to ``**``), so they are fed
         through a Rust FIFO that a Python thread drains: zenoh's receive thread then never waits
@@ -164,7 +166,7 @@ class ZenohBus(Bus):
                     return
                 try:
                     encoding = str(sample.encoding)
-                    attachment = sample.attachment if attached_field(encoding) is not None else None
+                    attachment = sample.attachment if payload_field(encoding) is not None else None
                     data = attachment.to_bytes() if attachment is not None else None
                     callback(str(sample.key_expr), sample.payload.to_bytes(), data, encoding)
                 except Exception:  # a consumer bug must not stop the subscription
@@ -190,19 +192,19 @@ class ZenohBus(Bus):
         delivery inbox, and running it there keeps the arrival order across subscriptions, which
         zenoh-python's default (each callback subscriber on a thread of its own) loses (measured:
         a key's sample published after another key's arrived before it in half the cases). Only a
-        ``binary`` subscription reads the encoding (~1.5 µs a sample) for the attachment form."""
+        ``binary`` subscription reads the encoding (~1.5 µs a sample) for the binary form."""
 
         def on_sample(sample: zenoh.Sample) -> None:
             feed(str(sample.key_expr), sample.payload.to_bytes(), None)
 
         def on_binary_sample(sample: zenoh.Sample) -> None:
-            field = attached_field(str(sample.encoding))
+            field = payload_field(str(sample.encoding))
             if field is None:
                 feed(str(sample.key_expr), sample.payload.to_bytes(), None)
                 return
-            attachment = sample.attachment
-            data = attachment.to_bytes() if attachment is not None else None
-            feed(str(sample.key_expr), sample.payload.to_bytes(), Attachment(field, data))
+            attachment = sample.attachment  # the JSON; b"" without one: rejected when decoded
+            json_part = attachment.to_bytes() if attachment is not None else b""
+            feed(str(sample.key_expr), json_part, BinaryField(field, sample.payload.to_bytes()))
 
         handler = zenoh.handlers.Callback(on_binary_sample if binary else on_sample, indirect=False)
         sub = self.session.declare_subscriber(key_expr, handler)

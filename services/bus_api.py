@@ -25,7 +25,7 @@ from schemas.registry import (
     split_namespace,
     topic,
 )
-from services.attachment import Attachment, AttachmentError, attachment_encoding, binary_field, standard_json
+from services.binary_form import BinaryField, BinaryFormError, binary_encoding, binary_field, standard_json
 from services.codec import encode_parts
 from services.delivery import Delivery
 from services.key_match import key_matches
@@ -40,12 +40,12 @@ log = logging.getLogger("surrogate.bus")
 
 RawCallback = Callable[[str, bytes], None]
 """``(key, payload)`` for raw subscriptions (recorder, echo): the payload in the standard JSON
-form, a sample in the attachment form put back together (:func:`services.attachment.standard_json`)."""
+form, a sample in the binary form put back together (:func:`services.binary_form.standard_json`)."""
 SplitRawCallback = Callable[[str, bytes, bytes | None, str], None]
 """``(key, payload, attachment, encoding)``: a sample as it travelled, for a consumer that splices
 lazily (``standard_json(payload, attachment, encoding)`` when it needs the standard form)."""
-SampleFeed = Callable[[str, bytes, Attachment | None], None]
-"""``(key, payload, attachment)`` from a transport to the bus: the attachment ``None`` for a sample
+SampleFeed = Callable[[str, bytes, BinaryField | None], None]
+"""``(key, JSON, binary field)`` from a transport to the bus: the binary field ``None`` for a sample
 in the standard form."""
 LivelinessCallback = Callable[[str, bool], None]
 """``(service, alive)`` when a liveliness token appears or goes."""
@@ -70,12 +70,12 @@ class Publisher(Generic[M]):
         return Header(stamp_ns=stamp_ns, frame_id=frame_id, seq=seq)
 
     def publish(self, message: M) -> None:
-        """Send ``message``; in the attachment form if its model has a binary field."""
-        payload, attachment = encode_parts(self.topic, self.key, message)
-        if attachment is None:
+        """Send ``message``; in the binary form if its model has a binary field."""
+        payload, binary = encode_parts(self.topic, self.key, message)
+        if binary is None:
             self._bus.put_raw(self.key, payload, self.topic)
         else:
-            self._bus.put_attached(self.key, payload, attachment, self.topic)
+            self._bus.put_binary(self.key, payload, binary, self.topic)
         self.published += 1
 
 
@@ -180,7 +180,7 @@ class Bus(abc.ABC):
         delivery = self._delivery
         detach = self._attach(
             key_expr,
-            lambda key, payload, attachment: delivery.put(sub, key, payload, attachment),
+            lambda key, payload, binary: delivery.put(sub, key, payload, binary),
             binary=binary_field(t.model) is not None,
         )
 
@@ -209,7 +209,7 @@ class Bus(abc.ABC):
         """Every sample under ``key_expr`` (``**`` is relative to the namespace), undecoded, in
         the standard JSON form. Returns a function that cancels the subscription. Refused for a
         ``service`` whose expression matches an evaluation-only key (the recorder is an
-        evaluator). A sample in the attachment form that cannot be put together is counted in
+        evaluator). A sample in the binary form that cannot be put together is counted in
         :attr:`raw_rejected`, logged and skipped."""
 
         def split(key: str, payload: bytes, attachment: bytes | None, encoding: str) -> None:
@@ -224,19 +224,19 @@ class Bus(abc.ABC):
         encoding)``, for a consumer that splices only what it passes on."""
         self.check_raw_expression(key_expr)
 
-        def feed(key: str, payload: bytes, attachment: Attachment | None) -> None:
-            if attachment is None:
+        def feed(key: str, payload: bytes, binary: BinaryField | None) -> None:
+            if binary is None:
                 callback(key, payload, None, "")
-            else:
-                callback(key, payload, attachment.data, attachment_encoding(attachment.field))
+            else:  # as it travels: the bytes as the payload, the JSON as the attachment
+                callback(key, binary.data, payload, binary_encoding(binary.field))
 
         return self._attach(f"{self.namespace}/{key_expr}", feed, binary=True)
 
     def standard_or_count(self, key: str, payload: bytes, attachment: bytes | None, encoding: str) -> bytes | None:
-        """:func:`services.attachment.standard_json`, or ``None`` (counted, logged) if it fails."""
+        """:func:`services.binary_form.standard_json`, or ``None`` (counted, logged) if it fails."""
         try:
             return standard_json(payload, attachment, encoding)
-        except AttachmentError as exc:
+        except BinaryFormError as exc:
             self.raw_rejected[key] += 1
             self._log_raw_rejected(key, f"raw sample on {key} skipped: {exc.reason}", self.raw_rejected[key], exc.kind)
             return None
@@ -253,13 +253,14 @@ class Bus(abc.ABC):
         """Send bytes on a concrete, fully qualified key (no validation: replay, tests)."""
 
     @abc.abstractmethod
-    def put_attached(self, key: str, payload: bytes, attachment: Attachment, topic: Topic | None = None) -> None:
-        """Send a sample in the attachment form (:mod:`services.attachment`) on a concrete key."""
+    def put_binary(self, key: str, payload: bytes, binary: BinaryField, topic: Topic | None = None) -> None:
+        """Send a message in the binary form (:mod:`services.binary_form`) on a concrete key: the
+        JSON of its other fields (``payload``) and its binary field."""
 
     @abc.abstractmethod
     def _attach(self, key_expr: str, feed: SampleFeed, binary: bool = False) -> Callable[[], None]:
         """Deliver every sample matching ``key_expr`` to ``feed``; return the canceller. ``binary``:
-        the samples may come in the attachment form (else the transport may skip looking)."""
+        the samples may come in the binary form (else the transport may skip looking)."""
 
     def relative(self, key: str) -> str | None:
         return split_namespace(key, self.namespace)

@@ -1,8 +1,8 @@
 """Encoding and decoding of registry messages: JSON bytes on the wire, validated on the way in.
 
-A message with a binary field may travel in the attachment form (:mod:`services.attachment`):
-the JSON of its other fields plus the field's bytes beside it; :func:`encode_parts` produces it,
-:func:`decode` takes both forms."""
+A message with a binary field may travel in the binary form (:mod:`services.binary_form`): the
+field's bytes as the payload, the JSON of its other fields beside them; :func:`encode_parts`
+produces it, :func:`decode` takes both forms."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from pydantic import ValidationError
 
 from schemas.base import Message
 from schemas.registry import KeyError_, Topic, split_namespace, topic_for_key
-from services.attachment import Attachment, AttachmentError, binary_field, joined_object, split, standard_size
+from services.binary_form import BinaryField, BinaryFormError, binary_field, joined_object, split, standard_size
 
 
 class DecodeError(ValueError):
@@ -55,20 +55,20 @@ def encode(topic: Topic, key: str, message: Message) -> bytes:
     return payload
 
 
-def encode_parts(topic: Topic, key: str, message: Message) -> tuple[bytes, Attachment | None]:
-    """``(payload, attachment)`` for ``key``: the attachment form if the topic's model has a
-    binary field (its bytes beside the JSON of the rest), else the standard JSON and ``None``.
-    The size limit applies to the standard form either way."""
+def encode_parts(topic: Topic, key: str, message: Message) -> tuple[bytes, BinaryField | None]:
+    """``(JSON, binary field)`` for ``key``: the binary form if the topic's model has a binary
+    field (the JSON of the rest and the field's bytes), else the standard JSON and ``None``. The
+    size limit applies to the standard form either way."""
     field = binary_field(topic.model)
     if field is None:
         return encode(topic, key, message), None
     if type(message) is not topic.model:
         raise EncodeError(f"{key}: expected {topic.model.__name__}, got {type(message).__name__}")
-    payload, data = split(message, field)
-    size = standard_size(len(payload), field, len(data))
+    payload, binary = split(message, field)
+    size = standard_size(len(payload), field, len(binary.data))
     if size > topic.max_payload_bytes:
         raise EncodeError(f"{key}: payload of {size} bytes exceeds the limit of {topic.max_payload_bytes}")
-    return payload, Attachment(field, data)
+    return payload, binary
 
 
 def _summarise(error: ValidationError) -> str:
@@ -92,39 +92,37 @@ def _route(key: str, namespace: str) -> tuple[Topic, str | None]:
     return topic, matched if isinstance(matched, str) else None
 
 
-def decode(key: str, payload: bytes, namespace: str, attachment: Attachment | None = None) -> Decoded:
-    """Decode and validate a payload received on ``key``, with the ``attachment`` a sample in
-    the attachment form carries (``None``: the standard form); raises :class:`DecodeError`."""
+def decode(key: str, payload: bytes, namespace: str, binary: BinaryField | None = None) -> Decoded:
+    """Decode and validate a payload received on ``key``: the standard JSON, or with ``binary``
+    the JSON of a sample in the binary form and its field's bytes; raises :class:`DecodeError`."""
     try:
         topic, param = _route(key, namespace)
     except KeyError_ as exc:
         raise DecodeError(key, str(exc), "unknown_key") from None
     size = len(payload)
-    if attachment is not None and attachment.data is not None:
-        size = standard_size(size, attachment.field, len(attachment.data))
+    if binary is not None:
+        size = standard_size(size, binary.field, len(binary.data))
     if size > topic.max_payload_bytes:
         reason = f"payload of {size} bytes exceeds the limit of {topic.max_payload_bytes}"
         raise DecodeError(key, reason, "too_large")
     validator = topic.model.__pydantic_validator__
     try:
-        if attachment is None:
+        if binary is None:
             message = validator.validate_json(payload)  # model_validate_json minus its wrapper
         else:
-            message = validator.validate_python(_joined(topic, payload, attachment))
-    except AttachmentError as exc:
-        raise DecodeError(
-            key, f"invalid {topic.model.__name__} in the attachment form: {exc.reason}", exc.kind
-        ) from None
+            message = validator.validate_python(_joined(topic, payload, binary))
+    except BinaryFormError as exc:
+        raise DecodeError(key, f"invalid {topic.model.__name__} in the binary form: {exc.reason}", exc.kind) from None
     except ValidationError as exc:
         kind = str(exc.errors(include_url=False)[0]["type"]) if exc.error_count() else "invalid"
         raise DecodeError(key, f"invalid {topic.model.__name__}: {_summarise(exc)}", kind) from None
     return Decoded(key=key, topic=topic, param=param, message=message)
 
 
-def _joined(topic: Topic, payload: bytes, attachment: Attachment) -> dict[str, object]:
-    if binary_field(topic.model) != attachment.field:
-        raise AttachmentError(
-            f"the attachment holds {attachment.field!r}, which is not the binary field of {topic.model.__name__}",
-            "attachment_field",
+def _joined(topic: Topic, payload: bytes, binary: BinaryField) -> dict[str, object]:
+    if binary_field(topic.model) != binary.field:
+        raise BinaryFormError(
+            f"the payload holds {binary.field!r}, which is not the binary field of {topic.model.__name__}",
+            "binary_field",
         )
-    return joined_object(payload, attachment)
+    return joined_object(payload, binary)

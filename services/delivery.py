@@ -43,7 +43,7 @@ import time
 from collections import deque
 
 from schemas.registry import QueuePolicy
-from services.attachment import Attachment
+from services.binary_form import BinaryField
 from services.subscription import Subscription
 
 log = logging.getLogger("surrogate.bus")
@@ -53,8 +53,8 @@ for a consumer descheduled for a few periods on a loaded machine, little for a s
 INLINE_CALLBACK_MAX_BYTES = 16 * 1024
 """Largest JSON payload whose callback may run on the receive thread: decoding a camera frame's
 base64 there (~200 µs for 300 KB) would delay every small message behind it. A frame in the
-attachment form (:mod:`services.attachment`) has a small JSON payload and decodes in ~15 µs
-whatever its attachment's size (no base64), so only its JSON counts."""
+binary form (:mod:`services.binary_form`) has a small JSON part and decodes in ~15 µs
+whatever the size of its bytes (no base64), so only its JSON counts."""
 INLINE_BUDGET_NS = 1_000_000
 """A callback run longer than this (wall time, decoding included) sends its subscription back to
 the delivery thread for a probation."""
@@ -65,7 +65,7 @@ MAX_PROBATION_SAMPLES = 65_536
 
 
 class _Entry:
-    __slots__ = ("attachment", "key", "payload", "receive_ns", "sub", "superseded")
+    __slots__ = ("binary", "key", "payload", "receive_ns", "sub", "superseded")
 
     def __init__(
         self,
@@ -73,13 +73,13 @@ class _Entry:
         key: str,
         payload: bytes,
         receive_ns: int,
-        attachment: Attachment | None,
+        binary: BinaryField | None,
     ) -> None:
         self.sub = sub
         self.key = key
         self.payload = payload
         self.receive_ns = receive_ns
-        self.attachment = attachment
+        self.binary = binary
         self.superseded = False
 
 
@@ -129,12 +129,12 @@ class Delivery:
             self._thread = threading.Thread(target=self._run, name=name, daemon=True)
             self._thread.start()
 
-    def put(self, sub: Subscription, key: str, payload: bytes, attachment: Attachment | None = None) -> None:  # type: ignore[type-arg]
+    def put(self, sub: Subscription, key: str, payload: bytes, binary: BinaryField | None = None) -> None:  # type: ignore[type-arg]
         """Called on the transport's receive thread: never decodes a large payload, never waits
         for a callback that has not proven short."""
         receive_ns = time.time_ns()
         if not self.threaded:
-            sub.feed(key, payload, receive_ns, attachment)
+            sub.feed(key, payload, receive_ns, binary)
             return
         with self._lock:
             if self._closed:
@@ -143,11 +143,11 @@ class Delivery:
                 self._undelivered = 1
                 entry = None
             else:
-                entry = self._admit(sub, key, payload, receive_ns, attachment)
+                entry = self._admit(sub, key, payload, receive_ns, binary)
                 if entry is None:
                     return
         if entry is None:
-            self._feed(sub, key, payload, receive_ns, attachment, inline=True)
+            self._feed(sub, key, payload, receive_ns, binary, inline=True)
         else:
             self._inbox.put(entry)
 
@@ -167,7 +167,7 @@ class Delivery:
         key: str,
         payload: bytes,
         receive_ns: int,
-        attachment: Attachment | None,
+        binary: BinaryField | None,
     ) -> _Entry | None:
         """Queue a sample for the delivery thread (under ``_lock``); ``None`` if it was dropped."""
         pending = self._pending.setdefault(id(sub), deque())
@@ -181,7 +181,7 @@ class Delivery:
             else:
                 sub.count_dropped(key)
                 return None
-        entry = _Entry(sub, key, payload, receive_ns, attachment)
+        entry = _Entry(sub, key, payload, receive_ns, binary)
         pending.append(entry)
         self._undelivered += 1
         return entry
@@ -192,13 +192,13 @@ class Delivery:
         key: str,
         payload: bytes,
         receive_ns: int,
-        attachment: Attachment | None,
+        binary: BinaryField | None,
         inline: bool,
     ) -> None:
         with self._feed_lock:
             start = time.perf_counter_ns()
             try:
-                sub.feed(key, payload, receive_ns, attachment)
+                sub.feed(key, payload, receive_ns, binary)
             except Exception:  # feed never raises; a bug here must not end delivery
                 log.exception("delivering a sample of %s failed", key)
             took_ns = time.perf_counter_ns() - start
@@ -240,7 +240,7 @@ class Delivery:
                 pending = self._pending.get(id(entry.sub))
                 if pending:
                     pending.popleft()
-            self._feed(entry.sub, entry.key, entry.payload, entry.receive_ns, entry.attachment, inline=False)
+            self._feed(entry.sub, entry.key, entry.payload, entry.receive_ns, entry.binary, inline=False)
 
     def forget(self, sub: Subscription) -> None:  # type: ignore[type-arg]
         """Drop what waits for a closed subscription."""

@@ -1,8 +1,8 @@
 """An in-memory bus with the Zenoh bus's interface, for unit tests of service loops.
 
 Messages go through the same encode → bytes → decode path as on the wire, delivered
-synchronously in the publishing thread; a message with a binary field travels in the attachment
-form (:mod:`services.attachment`) to typed subscriptions and reaches raw ones in the standard JSON
+synchronously in the publishing thread; a message with a binary field travels in the binary
+form (:mod:`services.binary_form`) to typed subscriptions and reaches raw ones in the standard JSON
 form, as on Zenoh. Several :class:`MemoryBus` objects on one
 :class:`MemoryNetwork` see each other, like sessions on one router. Never the only test of
 something that crosses the wire: integration tests use the real router.
@@ -15,7 +15,7 @@ import threading
 from collections.abc import Callable
 
 from schemas.registry import DEFAULT_NAMESPACE, Topic
-from services.attachment import Attachment, AttachmentError, attachment_encoding, standard_json
+from services.binary_form import BinaryField, BinaryFormError, binary_encoding, standard_json
 from services.bus_api import Bus, LivelinessCallback, SampleFeed
 from services.key_match import key_matches
 
@@ -32,16 +32,16 @@ class MemoryNetwork:
         self.log: list[tuple[str, bytes]] = []
         """Every put, in order, in the standard JSON form (for assertions)."""
 
-    def put(self, key: str, payload: bytes, attachment: Attachment | None = None) -> None:
+    def put(self, key: str, payload: bytes, binary: BinaryField | None = None) -> None:
         standard = payload
-        if attachment is not None:
-            with contextlib.suppress(AttachmentError):  # a malformed sample (tests): logged as it was sent
-                standard = standard_json(payload, attachment.data, attachment_encoding(attachment.field))
+        if binary is not None:
+            with contextlib.suppress(BinaryFormError):  # a malformed sample (tests): logged as it was sent
+                standard = standard_json(binary.data, payload, binary_encoding(binary.field))
         with self._lock:
             self.log.append((key, standard))
             targets = [cb for expr, cb in self._subscribers if key_matches(expr, key)]
         for callback in targets:
-            callback(key, payload, attachment)
+            callback(key, payload, binary)
 
     def attach(self, key_expr: str, callback: SampleFeed) -> Callable[[], None]:
         entry = (key_expr, callback)
@@ -115,8 +115,8 @@ class MemoryBus(Bus):
     def put_raw(self, key: str, payload: bytes, topic: Topic | None = None) -> None:
         self.network.put(key, payload)
 
-    def put_attached(self, key: str, payload: bytes, attachment: Attachment, topic: Topic | None = None) -> None:
-        self.network.put(key, payload, attachment)
+    def put_binary(self, key: str, payload: bytes, binary: BinaryField, topic: Topic | None = None) -> None:
+        self.network.put(key, payload, binary)
 
     def _attach(self, key_expr: str, feed: SampleFeed, binary: bool = False) -> Callable[[], None]:
         cancel = self.network.attach(key_expr, feed)

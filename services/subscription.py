@@ -9,7 +9,7 @@ The queue policy comes from the registry (:class:`schemas.registry.QueuePolicy`)
 
 Samples arrive as bytes (:meth:`Subscription.feed`, called in arrival order by the bus's delivery:
 on Zenoh's receive thread only when that is short, see :mod:`services.delivery`; a sample in the
-attachment form, :mod:`services.attachment`, brings its binary field's bytes beside) and are decoded
+binary form, :mod:`services.binary_form`, brings its binary field's bytes beside) and are decoded
 only when consumed: by :meth:`recv`, :meth:`drain` and :meth:`latest` on the consumer's thread, or
 just before a callback runs. A
 ``latest`` sample that is replaced unread is never decoded, so a 1.6 MB camera frame nobody looks
@@ -31,7 +31,7 @@ from typing import Generic, TypeVar
 
 from schemas.base import Message
 from schemas.registry import QueuePolicy
-from services.attachment import Attachment
+from services.binary_form import BinaryField
 from services.codec import DecodeError, decode
 
 log = logging.getLogger("surrogate.bus")
@@ -58,7 +58,7 @@ class RawSample:
     key: str
     payload: bytes
     receive_ns: int
-    attachment: Attachment | None = None
+    binary: BinaryField | None = None
 
 
 class RateLimitedLog:
@@ -110,11 +110,9 @@ class Subscription(Generic[M]):
         self._closer: Callable[[], None] | None = None
 
     # -- delivery side ----------------------------------------------------------------------
-    def feed(
-        self, key: str, payload: bytes, receive_ns: int | None = None, attachment: Attachment | None = None
-    ) -> None:
+    def feed(self, key: str, payload: bytes, receive_ns: int | None = None, binary: BinaryField | None = None) -> None:
         """One sample, in arrival order; never raises. A callback runs here (decoded first)."""
-        raw = RawSample(key, payload, time.time_ns() if receive_ns is None else receive_ns, attachment)
+        raw = RawSample(key, payload, time.time_ns() if receive_ns is None else receive_ns, binary)
         if self.callback is not None:
             with self._cond:
                 self.received += 1
@@ -158,7 +156,7 @@ class Subscription(Generic[M]):
         if cached is not None and cached[0] is raw:  # read by latest() already: counted once
             return cached[1]
         try:
-            decoded = decode(raw.key, raw.payload, self.namespace, raw.attachment)
+            decoded = decode(raw.key, raw.payload, self.namespace, raw.binary)
         except DecodeError as exc:
             with self._cond:
                 self.rejected[raw.key] += 1

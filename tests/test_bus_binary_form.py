@@ -1,8 +1,8 @@
-"""Binary fields as the Zenoh attachment (``services.attachment``), over a real router and on the
-in-memory bus: a typed ``CompressedImage`` travels as JSON plus its bytes beside, the standard
-base64 JSON form still decodes to the same model, raw subscribers get the standard JSON byte for
+"""The binary form (``services.binary_form``), over a real router and on the in-memory bus: a
+typed ``CompressedImage`` travels as its bytes (payload) and the JSON of the rest (attachment),
+the standard base64 JSON form still decodes to the same model, raw subscribers get the standard JSON byte for
 byte, the split form is there for who asks, and a malformed sample is a counted error that leaves
-the subscriber running; the recorder writes the standard JSON of frames sent as attachments."""
+the subscriber running; the recorder writes the standard JSON of frames sent in the binary form."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from schemas.base import Header
 from schemas.foxglove import CompressedImage
 from schemas.registry import key_for
 from schemas.robot import JointState
-from services.attachment import Attachment, AttachmentError, attachment_encoding, standard_json
+from services.binary_form import BinaryField, BinaryFormError, binary_encoding, standard_json
 from services.bus import open_bus
 from services.bus_api import Bus
 from services.codec import DecodeError, decode, encode_parts
@@ -46,33 +46,33 @@ def wait_for(condition: Callable[[], bool], timeout_s: float = 5.0) -> bool:
     return condition()
 
 
-def test_the_attachment_form_puts_back_the_standard_json_byte_for_byte() -> None:
+def test_the_binary_form_puts_back_the_standard_json_byte_for_byte() -> None:
     message = frame(3)
-    payload, attachment = encode_parts(_topic(), key_for(RGB), message)
-    assert attachment == Attachment("data", PIXELS)
-    assert b'"data"' not in payload and len(payload) < 200
+    json_part, binary = encode_parts(_topic(), key_for(RGB), message)
+    assert binary == BinaryField("data", PIXELS)
+    assert b'"data"' not in json_part and len(json_part) < 200
     standard = message.model_dump_json().encode()
-    assert standard_json(payload, attachment.data, attachment_encoding("data")) == standard
-    assert standard_json(standard, b"ignored", "application/json") == standard  # not the attachment form
-    assert standard_json(b"{ } ", b"\x00", attachment_encoding("data")) == b'{"data":"AA=="}'
-    with pytest.raises(AttachmentError, match="has none"):
-        standard_json(payload, None, attachment_encoding("data"))
-    with pytest.raises(AttachmentError, match="not a JSON object"):
-        standard_json(b"[1, 2]", b"x", attachment_encoding("data"))
-    assert decode(key_for(RGB), payload, NS, attachment).message == message
+    assert standard_json(PIXELS, json_part, binary_encoding("data")) == standard
+    assert standard_json(standard, b"ignored", "application/json") == standard  # not the binary form
+    assert standard_json(b"\x00", b"{ } ", binary_encoding("data")) == b'{"data":"AA=="}'
+    with pytest.raises(BinaryFormError, match="there is none"):
+        standard_json(PIXELS, None, binary_encoding("data"))
+    with pytest.raises(BinaryFormError, match="not a JSON object"):
+        standard_json(b"x", b"[1, 2]", binary_encoding("data"))
+    assert decode(key_for(RGB), json_part, NS, binary).message == message
     assert decode(key_for(RGB), standard, NS).message == message
 
 
-def test_decode_names_what_is_wrong_with_an_attachment_form_sample() -> None:
-    payload, attachment = encode_parts(_topic(), key_for(RGB), frame(1))
-    assert attachment is not None
+def test_decode_names_what_is_wrong_with_a_binary_form_sample() -> None:
+    json_part, binary = encode_parts(_topic(), key_for(RGB), frame(1))
+    assert binary is not None
     cases = {
-        "attachment_missing": (payload, Attachment("data", None)),
-        "attachment_field": (payload, Attachment("pixels", PIXELS)),
-        "attachment_duplicate": (frame(1).model_dump_json().encode(), attachment),
-        "json_invalid": (b"{not json", attachment),
-        "missing": (b'{"format": "jpeg"}', attachment),
-        "too_large": (payload, Attachment("data", b"x" * (_topic().max_payload_bytes * 3 // 4 + 1))),
+        "json_missing": (b"", binary),
+        "binary_field": (json_part, BinaryField("pixels", PIXELS)),
+        "binary_duplicate": (frame(1).model_dump_json().encode(), binary),
+        "json_invalid": (b"{not json", binary),
+        "missing": (b'{"format": "jpeg"}', binary),
+        "too_large": (json_part, BinaryField("data", b"x" * (_topic().max_payload_bytes * 3 // 4 + 1))),
     }
     for kind, (body, att) in cases.items():
         with pytest.raises(DecodeError) as caught:
@@ -123,14 +123,15 @@ def test_both_forms_give_equal_models_and_raw_subscribers_the_standard_json(two_
     assert [p for k, p in raw if k == key_for(RGB)] == standard[:2]
     assert [p for k, p in raw if k != key_for(RGB)] == standard[2:]
     split = [sample for sample in split if sample[0] == key_for(RGB)]
-    key, payload, data, encoding = split[0]
-    assert (key, data, encoding) == (key_for(RGB), PIXELS, "application/json;attachment=data")
-    assert b'"data"' not in payload and standard_json(payload, data, encoding) == standard[0]
+    key, payload, attachment, encoding = split[0]
+    assert (key, payload, encoding) == (key_for(RGB), PIXELS, "application/json;binary-payload=data")
+    assert attachment is not None and b'"data"' not in attachment
+    assert standard_json(payload, attachment, encoding) == standard[0]
     assert split[1][1] == standard[1] and split[1][2] is None  # the standard form, as it travelled
     assert b.counters() == ({}, {}) and b.raw_rejected == {}
 
 
-def test_a_malformed_attachment_form_sample_is_counted_and_the_subscribers_survive(
+def test_a_malformed_binary_form_sample_is_counted_and_the_subscribers_survive(
     two_buses: tuple[Bus, Bus],
 ) -> None:
     a, b = two_buses
@@ -139,24 +140,24 @@ def test_a_malformed_attachment_form_sample_is_counted_and_the_subscribers_survi
     b.subscribe_raw(RGB, lambda key, payload: raw.append(payload))
     time.sleep(0.3)
     key = key_for(RGB)
-    payload, attachment = encode_parts(_topic(), key, frame(1))
-    assert attachment is not None
-    a.put_attached(key, payload, Attachment("data", None))  # the encoding names an attachment it lacks
-    a.put_attached(key, payload, Attachment("pixels", PIXELS))  # not the model's binary field
-    a.put_attached(key, b"{broken", attachment)
+    json_part, binary = encode_parts(_topic(), key, frame(1))
+    assert binary is not None
+    a.put_binary(key, b"", binary)  # the encoding says the JSON is in an attachment it lacks
+    a.put_binary(key, json_part, BinaryField("pixels", PIXELS))  # not the model's binary field
+    a.put_binary(key, b"{broken", binary)
+    a.put_binary(key, frame(1).model_dump_json().encode(), binary)  # data in the JSON and the payload
     good = frame(9)
     a.publisher(RGB).publish(good)
-    assert wait_for(lambda: typed.received == 4 and len(raw) == 2)
+    assert wait_for(lambda: typed.received == 5 and len(raw) == 3)
     assert [item.message for item in typed.drain()] == [good]
-    assert b.counters()[0] == {key: 3}
-    assert sorted(typed.rejected.items()) == [(key, 3)]
-    # the raw side cannot splice the first and third; the second one is spliced as it says
+    assert b.counters()[0] == {key: 4}
+    # the raw side cannot splice the first and third; the others are spliced as they say
     assert b.raw_rejected == {key: 2}
     assert raw[-1] == good.model_dump_json().encode()
     assert b'"pixels":' in raw[0]
 
 
-def test_the_recorder_writes_the_standard_json_of_frames_sent_as_attachments(
+def test_the_recorder_writes_the_standard_json_of_frames_sent_in_the_binary_form(
     tmp_path: Path, router: BusConfig, bus_env: dict[str, str]
 ) -> None:
     out = tmp_path / "frames.mcap"
