@@ -107,13 +107,11 @@ def large_message(stamp_ns: int, seq: int, data: bytes):  # type: ignore[no-unty
     return CompressedImage(**CompressedImage.stamp_fields(header), format="jpeg", data=data)
 
 
-def wire_size(name: str, message) -> int:  # type: ignore[no-untyped-def]
-    """Bytes a typed publisher puts on the wire for ``message``: its JSON plus its binary field."""
-    from schemas.registry import DEFAULT_NAMESPACE, topic
+def wire_size(publisher, message) -> int:  # type: ignore[no-untyped-def]
+    """Bytes ``publisher`` puts on the wire for ``message``: its JSON plus its binary field."""
     from services.codec import encode_parts
 
-    t = topic(name)
-    payload, binary = encode_parts(t, t.key(DEFAULT_NAMESPACE), message)
+    payload, binary = encode_parts(publisher.topic, publisher.key, message)
     return len(payload) + (len(binary.data) if binary is not None else 0)
 
 
@@ -291,8 +289,8 @@ def _run(count: int, endpoint: str, tmp: Path, ping: bool = True) -> dict[str, l
         pixels = image_bytes()
         raw_small = raw.publisher(RAW_KEYS["small"], express=True)
         raw_large = raw.publisher(RAW_KEYS["large"])
-        small_size = wire_size("sim/joint_states", small_message(time.monotonic_ns(), count))
-        large_size = wire_size("sim/camera/rgb", large_message(time.monotonic_ns(), count, pixels))
+        small_size = wire_size(small, small_message(time.monotonic_ns(), count))
+        large_size = wire_size(large, large_message(time.monotonic_ns(), count, pixels))
         filler_small, filler_large = b"x" * (small_size - 8), b"x" * (large_size - 8)
 
         send_ns: dict[str, list[int]] = {label: [] for label in RECEIVED}
