@@ -35,9 +35,9 @@ class FeedOrder(Subscription):  # type: ignore[type-arg]
         super().__init__(*args, **kwargs)
         self._log = log
 
-    def feed(self, key: str, payload: bytes, receive_ns: int | None = None, attachment=None) -> None:  # type: ignore[no-untyped-def]
+    def feed(self, key: str, payload: bytes, receive_ns: int | None = None, binary=None) -> None:  # type: ignore[no-untyped-def]
         self._log.append((key, payload, threading.current_thread().name))
-        super().feed(key, payload, receive_ns, attachment)
+        super().feed(key, payload, receive_ns, binary)
 
 
 def wait_idle(delivery: Delivery, timeout_s: float = 5.0) -> None:
