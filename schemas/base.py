@@ -10,15 +10,27 @@ Wire conventions (see ``docs/wire.md``):
 
 from __future__ import annotations
 
+import base64
 from typing import Annotated, Any, ClassVar
 
-from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema
+from pydantic import BaseModel, ConfigDict, Field, PlainSerializer, WithJsonSchema
 
 NonNegInt = Annotated[int, Field(ge=0)]
 
+
+def standard_base64(data: bytes) -> str:
+    """RFC 4648 base64 with the standard alphabet (``+/``), padded: what JSON Schema's
+    ``contentEncoding: base64`` and Foxglove's JSON decoders read. pydantic's
+    ``ser_json_bytes="base64"`` writes the URL-safe alphabet (``-_``) instead."""
+    return base64.b64encode(data).decode("ascii")
+
+
 #: Binary payloads (image data): base64 strings on the wire, declared as Foxglove expects.
+#: Written in the standard alphabet; read in either (``val_json_bytes``), so recordings made
+#: before the alphabet was fixed still decode.
 Base64Bytes = Annotated[
     bytes,
+    PlainSerializer(standard_base64, return_type=str, when_used="json"),
     WithJsonSchema({"type": "string", "contentEncoding": "base64"}),
 ]
 

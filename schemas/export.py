@@ -94,7 +94,11 @@ def topics_markdown() -> str:
         f"Every key is `<ns>/<topic>`; the namespace `<ns>` defaults to `{DEFAULT_NAMESPACE}` "
         "(flag `--namespace`, env `SURROGATE_NAMESPACE`). Payloads are JSON, one message per sample, "
         "validated against the JSON Schema in [`schemas/json/`](../schemas/json/) named in the "
-        "*message type* column. Units are SI, quaternions `[x, y, z, w]`, stamps are sim time in ns.",
+        "*message type* column; typed publishers send an image's bytes as the Zenoh payload and the "
+        "JSON of its other fields as the sample's attachment (encoding "
+        "`application/json;binary-payload=data`; raw subscribers and recordings get the standard "
+        "base64 JSON, see [architecture.md](architecture.md#wire-conventions)). Units are SI, "
+        "quaternions `[x, y, z, w]`, stamps are sim time in ns.",
         "",
         "| key | message type | rate | publisher | queue policy | description |",
         "|---|---|---|---|---|---|",

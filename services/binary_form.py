@@ -2,7 +2,7 @@
 as the sample's attachment.
 
 The standard form of every message is one JSON object with its binary fields base64-encoded
-(pydantic's URL-safe alphabet, padded), what Foxglove's JSON schemas and MCAP recordings hold.
+(standard alphabet, padded), what Foxglove's JSON schemas and MCAP recordings hold.
 Encoding 230 KB of pixels to base64 and back costs more than the whole raw one-way trip through
 the router, so a typed publisher whose model has exactly one top-level ``bytes`` field (today
 ``CompressedImage.data``) sends the **binary form** instead:
@@ -90,7 +90,7 @@ def split(message: BaseModel, field: str) -> tuple[bytes, BinaryField]:
 def standard_json(payload: bytes, attachment: bytes | None, encoding: str) -> bytes:
     """The standard JSON of a sample as it travelled: ``payload`` itself unless ``encoding`` says
     the binary form, in which case the payload's bytes are spliced into the attachment's JSON
-    object as its last member, base64 (URL-safe, padded, as pydantic writes it). Raises
+    object as its last member, base64 (standard alphabet, padded, as ``schemas.base.Base64Bytes`` writes it). Raises
     :class:`BinaryFormError`."""
     field = payload_field(encoding)
     if field is None:
@@ -104,7 +104,7 @@ def standard_json(payload: bytes, attachment: bytes | None, encoding: str) -> by
         raise BinaryFormError(f"attachment is not a JSON object (ends {body[-16:]!r})", "json_invalid")
     body = body[:-1].rstrip()
     separator = b"" if body.endswith(b"{") else b","
-    member = json.dumps(field).encode() + b':"' + base64.urlsafe_b64encode(payload) + b'"}'
+    member = json.dumps(field).encode() + b':"' + base64.b64encode(payload) + b'"}'
     return body + separator + member
 
 

@@ -429,3 +429,20 @@ def test_base64_data_decodes_to_the_original_bytes() -> None:
     assert isinstance(image, RawImage)
     wire = json.loads(image.model_dump_json())
     assert base64.b64decode(wire["data"]) == image.data
+
+
+def test_binary_data_uses_the_standard_base64_alphabet() -> None:
+    """JSON Schema's ``contentEncoding: base64`` and Foxglove's decoders read RFC 4648's standard
+    alphabet; pydantic's own bytes serialiser writes the URL-safe one (``-_`` for ``+/``), which
+    a strict decoder rejects. Bytes 0xfb 0xff 0xfe are ``+//+`` in the standard alphabet."""
+    import base64
+
+    image = SAMPLES[RawImage]
+    assert isinstance(image, RawImage)
+    tricky = image.model_copy(update={"data": bytes([0xFB, 0xFF, 0xFE]) * 4})
+    wire = json.loads(tricky.model_dump_json())
+    assert wire["data"] == "+//+" * 4
+    assert base64.b64decode(wire["data"], validate=True) == tricky.data
+    # recordings written before the fix (URL-safe) still decode to the same bytes
+    old = json.dumps({**wire, "data": "-__-" * 4})
+    assert RawImage.model_validate_json(old).data == tricky.data
