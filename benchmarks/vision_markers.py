@@ -13,7 +13,7 @@ it the pipeline sees the noise model's arrays directly (as before the camera com
 
     python benchmarks/vision_markers.py [--views 300] [--empty-views 100] [--seed 0]
         [--distance 0.8 1.3] [--bearing-deg 30] [--moving-radps 0.3] [--json PATH] [--png PATH]
-        [--wire [--jpeg-quality 90]]
+        [--wire [--jpeg-quality 90]] [--no-depth-lattice]
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ import numpy as np
 import services.vision.marker_evaluation as marker_evaluation
 from services.vision.marker_evaluation import MarkerEvaluationConfig, evaluate_markers
 from services.vision.marker_plot import plot_marker_errors
+from services.vision.markers import MarkerConfig
 
 RESULTS = Path(__file__).resolve().parent / "results"
 DEFAULT_JSON = RESULTS / "vision_markers.json"
@@ -77,7 +78,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--wire-parts", choices=["both", "rgb", "depth"], default="both", help="which images go through the wire"
     )
+    parser.add_argument(
+        "--no-depth-lattice",
+        action="store_true",
+        help="fit the marker plane to the depths as received (no snapping back onto the sensor's lattice)",
+    )
     args = parser.parse_args(argv)
+    markers = MarkerConfig(depth_lattice_per_inverse_m=None) if args.no_depth_lattice else MarkerConfig()
     if args.wire:  # the evaluation calls the noise model by this name: wrap it
         marker_evaluation.apply_camera_noise = through_the_wire(  # type: ignore[assignment]
             marker_evaluation.apply_camera_noise, args.jpeg_quality, args.wire_parts
@@ -90,6 +97,7 @@ def main(argv: list[str] | None = None) -> int:
             seed=args.seed,
             distance_m=tuple(args.distance),
             bearing_deg=args.bearing_deg,
+            markers=markers,
         ),
         progress=print,
     )
@@ -104,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
                 distance_m=tuple(args.distance),
                 bearing_deg=args.bearing_deg,
                 angular_speed_radps=args.moving_radps,
+                markers=markers,
             ),
             progress=print,
         )
@@ -111,6 +120,7 @@ def main(argv: list[str] | None = None) -> int:
         conditions["marker_moving"] = figures["marker_moving"]
     figures["targets"] = TARGETS
     figures["seed"] = args.seed
+    figures["depth_lattice"] = markers.depth_lattice_per_inverse_m
     figures["wire"] = {"jpeg_quality": args.jpeg_quality, "parts": args.wire_parts} if args.wire else None
     figures["conditions"] = {"distance_m": list(args.distance), "bearing_deg": args.bearing_deg}
     figures["seconds"] = round(still.seconds, 1)

@@ -1,5 +1,5 @@
 """Where the vision service's time goes per frame (cProfile of the frame loop), and what its
-heavy detectors cost on their worker threads.
+heavy detectors cost in their worker processes.
 
 Renders ``--frames`` noisy 640x480 frames of the seated user at ~1 m (the HMD marker and the
 right forearm in view; the can on the desk in a second set of frames), publishes them as the
@@ -15,7 +15,9 @@ profiled; the workers are timed by their own counters.
   results into the frame), ``publish`` (encoding the four outputs), ``step_total``;
 - ``heavy_ms.<detector>``: mean wall-clock milliseconds per frame a heavy detector took on its
   worker (niced: it waits for everything else), ``heavy_cpu_ms`` its thread's CPU time, and
-  ``heavy_frames.<detector>``: how many frames it processed of the ``--frames``.
+  ``heavy_frames.<detector>``: how many frames it processed of the ``--frames``;
+- ``step_process_cpu_ms``: the process's CPU time per ``step`` (every thread of the service's
+  process, so Open3D's own threads too; the heavy detectors' child processes are not in it).
 
     python benchmarks/vision_profile.py [--frames 30] [--json PATH] [--pstats PATH]
 """
@@ -99,10 +101,13 @@ def main(argv: list[str] | None = None) -> int:
     base_jobs = {w.name: (w.jobs_done, w.seconds, w.cpu_seconds) for w in node.heavy.workers}
     profile = cProfile.Profile(time.thread_time)  # the frame loop's own CPU time, not the machine's queue
     started = time.perf_counter()
+    step_cpu = 0.0
     for i, (rgb, depth) in enumerate(frames[1:], start=2):
         camera.frame(i * PERIOD_NS, rgb, depth)
         profile.enable()
+        cpu = time.process_time()
         node.step()
+        step_cpu += time.process_time() - cpu
         profile.disable()
         time.sleep(max(0.0, started + (i - 1) * args.seconds_per_frame - time.perf_counter()))  # the camera's 15 Hz
     wall = time.perf_counter() - started
@@ -115,6 +120,7 @@ def main(argv: list[str] | None = None) -> int:
         "frames": n,
         "detectors": args.detectors,
         "main_ms": {stage: round(cumulative_ms(stats, *where) / n, 2) for stage, where in STAGES.items()},
+        "step_process_cpu_ms": round(1000 * step_cpu / n, 2),
         "heavy_ms": {
             w.name: round(1000 * (w.seconds - base_jobs[w.name][1]) / max(w.jobs_done - base_jobs[w.name][0], 1), 1)
             for w in node.heavy.workers

@@ -109,3 +109,43 @@ def test_frames_out_of_order_are_refused() -> None:
     slam.update(100, depth, k, np.eye(4))
     with pytest.raises(ValueError, match="not after the previous one"):
         slam.update(100, depth, k, np.eye(4))
+
+
+def test_quaternion_matches_scipy_near_every_branch() -> None:
+    """Shepperd's method against SciPy, on random rotations and near the half turn (where the
+    w component vanishes and another component must be taken from the diagonal)."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(2)
+    axes = rng.normal(size=(60, 3))
+    rotations = [
+        *Rotation.random(200, random_state=3),
+        *Rotation.from_rotvec(axes / np.linalg.norm(axes, axis=1)[:, None] * (np.pi - 1e-7)),
+    ]
+    for rotation in rotations:
+        expected = rotation.as_quat()
+        got = se3.rotation_to_quaternion_xyzw(rotation.as_matrix())
+        assert got[3] >= 0 and np.linalg.norm(got) == pytest.approx(1.0)
+        assert min(np.abs(got - expected).max(), np.abs(got + expected).max()) < 1e-9
+
+
+def test_only_every_nth_frame_is_registered() -> None:
+    """Frames between registrations keep the prediction: not visual, never a new keyframe; the
+    registration's count follows ``register_every``; a count below 1 is refused."""
+    from services.sim.camera import Intrinsics
+    from services.vision.slam.tracker import RgbdSlam, SlamConfig
+
+    k = Intrinsics(64, 48, 50.0, 50.0, 31.5, 23.5)
+    slam = RgbdSlam(SlamConfig(register_every=3))
+    calls = []
+    register = slam._odometry.register
+    slam._odometry.register = lambda *a: calls.append(1) or register(*a)  # type: ignore[method-assign]
+    u, v = np.meshgrid(np.arange(64), np.arange(48))
+    depth = (2.0 + 0.01 * u + 0.02 * np.sin(v / 5.0)).astype(np.float32)
+    estimates = [slam.update(100 * (i + 1), depth, k, np.eye(4)) for i in range(7)]
+    assert len(calls) == 2  # frames 4 and 7 (frame 1 is the first keyframe)
+    for i in (1, 2, 4, 5):
+        assert not estimates[i].visual and not estimates[i].new_keyframe
+    assert estimates[3].fitness > 0 and estimates[6].fitness > 0
+    with pytest.raises(ValueError, match="register_every must be at least 1"):
+        RgbdSlam(SlamConfig(register_every=0))

@@ -47,11 +47,15 @@ class PlaneFit:
 def quad_centre(corners_px: np.ndarray) -> np.ndarray:
     """Image (2,) [px] of a planar square's centre: where the diagonals of ``corners_px`` (4, 2)
     [px, in order round the square] cross (perspective keeps lines and incidence)."""
-    p0, p1, p2, p3 = (np.append(c, 1.0) for c in np.asarray(corners_px, float))
-    centre = np.cross(np.cross(p0, p2), np.cross(p1, p3))
-    if abs(centre[2]) < 1e-12:
+    (x0, y0), (x1, y1), (x2, y2), (x3, y3) = np.asarray(corners_px, float).tolist()
+    # homogeneous lines through the diagonals (p0 × p2, p1 × p3), then their crossing (plain
+    # floats: numpy's cross on 3-vectors costs more than the arithmetic)
+    a0, b0, c0 = y0 - y2, x2 - x0, x0 * y2 - y0 * x2
+    a1, b1, c1 = y1 - y3, x3 - x1, x1 * y3 - y1 * x3
+    w = a0 * b1 - b0 * a1
+    if abs(w) < 1e-12:
         raise ValueError(f"the quad {np.asarray(corners_px).tolist()} has parallel diagonals")
-    return centre[:2] / centre[2]
+    return np.array([(b0 * c1 - c0 * b1) / w, (c0 * a1 - a0 * c1) / w])
 
 
 def quad_pixels(corners_px: np.ndarray, shape: tuple[int, int], shrink: float) -> tuple[np.ndarray, np.ndarray]:
@@ -112,18 +116,51 @@ def fit_plane(points_m: np.ndarray, outlier_sigmas: float = 3.0, iterations: int
     )
 
 
+WIRE_DEPTH_STEP_M = 0.001
+"""Depth on the wire is whole millimetres (``services.image_codec``)."""
+
+
+def snap_to_disparity_lattice(z_m: np.ndarray, disparity_per_inverse_m: float) -> np.ndarray:
+    """Depths ``z_m`` (n,) [m] moved back onto the structured-light sensor's depth lattice
+    ``Z = 1/(k·d)`` (integer disparity ``d``, ``k`` = ``disparity_per_inverse_m``), undoing the
+    wire's rounding to millimetres.
+
+    Why: the sensor's depth comes in steps of ``k·Z²`` (2.85 mm at 1 m), and a marker spans only
+    a few of them; rounding each step to the millimetre shifts it by a fixed amount in ±0.5 mm,
+    and over a few steps those shifts do not average out: they tilt the fitted plane (the head
+    turning in ``benchmarks/vision_markers.py --wire``: rotation p95 1.04-1.06° off the bus,
+    0.81° on the sensor's own values). Where the lattice's step is larger than the millimetre
+    (with a 20 % margin: beyond 0.65 m at this ``k``), so that half a step exceeds the
+    rounding's ±0.5 mm, the nearest lattice value is the sensor's reading exactly; nearer, and wherever the nearest lattice value is farther than the
+    rounding could have moved a reading (a sensor without this lattice), the value is kept."""
+    z = np.asarray(z_m, float)
+    disparity = np.rint(1.0 / (disparity_per_inverse_m * z))
+    snapped = 1.0 / (disparity_per_inverse_m * np.maximum(disparity, 1.0))
+    unambiguous = disparity_per_inverse_m * z**2 > 1.2 * WIRE_DEPTH_STEP_M
+    on_lattice = np.abs(snapped - z) <= 0.5 * WIRE_DEPTH_STEP_M + 1e-6
+    return np.where(unambiguous & on_lattice, snapped, z)
+
+
 def marker_plane(
-    depth_m: np.ndarray, camera_matrix: np.ndarray, corners_px: np.ndarray, shrink: float, min_points: int
+    depth_m: np.ndarray,
+    camera_matrix: np.ndarray,
+    corners_px: np.ndarray,
+    shrink: float,
+    min_points: int,
+    disparity_per_inverse_m: float | None = None,
 ) -> PlaneFit | None:
     """The plane of the valid depth pixels (``depth_m`` (H, W) [m], 0 or NaN = none) inside the
     marker quad ``corners_px`` (4, 2) shrunk by ``shrink``; ``None`` with fewer than
-    ``min_points`` valid pixels."""
+    ``min_points`` valid pixels. With ``disparity_per_inverse_m`` the depths are first put back
+    on the sensor's lattice (:func:`snap_to_disparity_lattice`)."""
     rows, cols = quad_pixels(corners_px, depth_m.shape, shrink)
     z = depth_m[rows, cols].astype(float)
     valid = np.isfinite(z) & (z > 0)
     if valid.sum() < max(min_points, 3):
         return None
     rows, cols, z = rows[valid], cols[valid], z[valid]
+    if disparity_per_inverse_m is not None:
+        z = snap_to_disparity_lattice(z, disparity_per_inverse_m)
     fx, fy, cx, cy = camera_matrix[0, 0], camera_matrix[1, 1], camera_matrix[0, 2], camera_matrix[1, 2]
     points = np.column_stack([(cols - cx) / fx * z, (rows - cy) / fy * z, z])
     return fit_plane(points)

@@ -5,7 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+
+from services.vision.slam.se3 import rotation_to_quaternion_xyzw
 
 
 @dataclass(frozen=True)
@@ -35,7 +36,7 @@ class MarkerPose:
 
     def quaternion_xyzw(self) -> np.ndarray:
         """The rotation as a unit quaternion ``[x, y, z, w]`` (the wire's order), (4,)."""
-        return Rotation.from_matrix(self.rotation).as_quat()
+        return rotation_to_quaternion_xyzw(self.rotation)
 
     def transform(self) -> np.ndarray:
         """Homogeneous ``T_camera_marker`` (4, 4): maps marker-frame points [m] to the optical frame."""

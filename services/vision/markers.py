@@ -34,6 +34,10 @@ from sim.textures import ARUCO_DICTIONARY, HMD_MARKER_ID
 
 log = logging.getLogger(__name__)
 
+XTION_DISPARITY_PER_INVERSE_M = 2.85e-3
+"""k = m/f of a PrimeSense structured-light sensor (Asus Xtion, Kinect v1): one disparity unit is
+this change of 1/Z [1/m] (Khoshelham & Elberink 2012; the camera noise model's default)."""
+
 
 class MarkerConfig(BaseModel):
     """Parameters of the marker pipeline."""
@@ -54,6 +58,18 @@ class MarkerConfig(BaseModel):
     corner_noise_px: float = Field(default=0.25, gt=0, description="assumed σ of a refined corner [px] (covariance)")
     registration_error_px: float = Field(
         default=0.8, ge=0, description="assumed σ of the colour-depth misregistration [px] (covariance)"
+    )
+    depth_lattice_per_inverse_m: float | None = Field(
+        default=XTION_DISPARITY_PER_INVERSE_M,
+        gt=0,
+        description="the depth sensor's k (Z = 1/(k·d), integer d): depths snapped back onto that lattice "
+        "before the plane fit (undoes the wire's millimetre rounding); None: a sensor without such a lattice",
+    )
+    search_margin: float = Field(
+        default=1.0, ge=0, description="search window round the last markers: their box plus this many sides each way"
+    )
+    full_search_every: int = Field(
+        default=15, ge=0, description="frames between whole-image searches while markers are tracked (0: always)"
     )
 
 
@@ -134,6 +150,9 @@ class MarkerDetector:
         parameters.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
         parameters.cornerRefinementWinSize = self.config.corner_window_px
         self._detector = cv2.aruco.ArucoDetector(dictionary, parameters)
+        self._last_box: tuple[int, int, int, int] | None = None
+        """Image box (x0, y0, x1, y1) [px] round the configured markers of the last frame."""
+        self._frames_since_full = 0
 
     def detect(self, rgb: np.ndarray, depth: np.ndarray | None, intrinsics: Intrinsics | None) -> list[MarkerPose]:
         """The known markers seen in ``rgb`` (H, W, 3) uint8, refined with ``depth`` (H, W) [m]
@@ -144,20 +163,58 @@ class MarkerDetector:
         if problem is not None or intrinsics is None:
             log.warning("marker frame skipped: %s", problem)
             return []
-        grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
-        corners_list, ids, _ = self._detector.detectMarkers(grey)
-        if ids is None:
+        found = self._find(rgb)
+        if not found:
             return []
         camera_matrix = intrinsics.matrix()
         out = []
-        for corners, marker_id in zip(corners_list, ids.reshape(-1), strict=True):
-            side_m = self.config.marker_sides_m.get(int(marker_id))
-            if side_m is None:
-                continue
-            pose = self._pose(int(marker_id), corners.reshape(4, 2), side_m, depth, camera_matrix)
+        for marker_id, corners in found:
+            pose = self._pose(marker_id, corners, self.config.marker_sides_m[marker_id], depth, camera_matrix)
             if pose is not None:
                 out.append(pose)
         return out
+
+    def _find(self, rgb: np.ndarray) -> list[tuple[int, np.ndarray]]:
+        """The configured markers' ids and corners (4, 2) [px]. While markers are tracked, only a
+        window round their last box is searched (ArUco's cost grows with the image area: ~5 ms
+        for 640x480 on one core), except every ``full_search_every`` frames; if the window holds
+        none, the whole image is searched in the same frame, so a marker is never lost to it."""
+        window = self._last_box if self._frames_since_full < self.config.full_search_every else None
+        found = self._search(rgb, window) if window is not None else []
+        if found:
+            self._frames_since_full += 1
+        else:
+            found = self._search(rgb, None)
+            self._frames_since_full = 0
+        self._last_box = self._window_round(found, rgb.shape) if found else None
+        return found
+
+    def _search(self, rgb: np.ndarray, window: tuple[int, int, int, int] | None) -> list[tuple[int, np.ndarray]]:
+        x0, y0, x1, y1 = window if window is not None else (0, 0, rgb.shape[1], rgb.shape[0])
+        grey = cv2.cvtColor(np.ascontiguousarray(rgb[y0:y1, x0:x1]), cv2.COLOR_RGB2GRAY)
+        corners_list, ids, _ = self._detector.detectMarkers(grey)
+        if ids is None:
+            return []
+        found = []
+        border = 2.0 * self.config.corner_window_px + 2.0  # a marker at the window's edge: search everything
+        for corners, marker_id in zip(corners_list, ids.reshape(-1), strict=True):
+            if int(marker_id) not in self.config.marker_sides_m:
+                continue
+            quad = corners.reshape(4, 2).astype(np.float64)
+            if window is not None and (
+                quad.min() < border or (quad[:, 0] > x1 - x0 - border).any() or (quad[:, 1] > y1 - y0 - border).any()
+            ):
+                return []
+            found.append((int(marker_id), quad + np.array([x0, y0], np.float64)))
+        return found
+
+    def _window_round(self, found: list[tuple[int, np.ndarray]], shape: tuple[int, ...]) -> tuple[int, int, int, int]:
+        corners = np.concatenate([quad for _, quad in found])
+        low, high = corners.min(axis=0), corners.max(axis=0)
+        pad = self.config.search_margin * float((high - low).max()) + 8.0
+        x0, y0 = np.maximum(np.floor(low - pad), 0).astype(int)
+        x1, y1 = np.ceil(high + pad).astype(int)
+        return int(x0), int(y0), int(min(x1, shape[1])), int(min(y1, shape[0]))
 
     def _pose(
         self, marker_id: int, corners: np.ndarray, side_m: float, depth: np.ndarray | None, camera_matrix: np.ndarray
@@ -169,7 +226,9 @@ class MarkerDetector:
             return None
         plane = None
         if depth is not None:
-            plane = marker_plane(depth, camera_matrix, corners, cfg.depth_shrink, cfg.min_depth_points)
+            plane = marker_plane(
+                depth, camera_matrix, corners, cfg.depth_shrink, cfg.min_depth_points, cfg.depth_lattice_per_inverse_m
+            )
         resolution: AmbiguityResolution = resolve_ambiguity(
             candidates, plane.normal if plane is not None else None, cfg.min_error_ratio
         )
