@@ -16,7 +16,10 @@
   ``service_frames_fraction`` = vision's frames / the camera's frames (1.0: every camera frame)
   and ``camera_fps`` (what the camera delivered); ``measured_fps.<object>``: the frames per
   second in which each object was measured (not carried: the heavy detectors run at their own
-  pace, :mod:`services.vision.detector_worker`). ``--vision-args`` passes flags to
+  pace, :mod:`services.vision.detector_worker`); ``service_cpu_ms_per_frame``: the vision
+  process's CPU time per frame it processed (its closing log line; every thread of it, the heavy
+  detectors' child processes apart), the figure that says whether it fits beside the sim and the
+  camera on two cores (≲ 25-30 ms at 15 fps). ``--vision-args`` passes flags to
   ``surrogate vision`` (default: none, so every detector runs); the robot starts 1.2 m in front of
   the seated user, facing the HMD marker (as the SLAM closed loop).
 
@@ -64,8 +67,9 @@ def _slam_frames(count: int) -> tuple[list[object], object]:
         scene.close()
 
 
-def service_rate(sim_seconds: float, vision_args: list[str]) -> dict[str, object]:
-    """Sim (real time, planar base), camera and vision on the harness; counts from the recording."""
+def service_rate(sim_seconds: float, vision_args: list[str], keep_log: Path | None = None) -> dict[str, object]:
+    """Sim (real time, planar base), camera and vision on the harness; counts from the recording.
+    ``keep_log``: where to copy the stack's log (the run's directory is temporary)."""
     import tempfile
 
     from schemas.registry import topic
@@ -119,6 +123,10 @@ def service_rate(sim_seconds: float, vision_args: list[str]) -> dict[str, object
             else:
                 stamps[item.topic].append(stamp)
         seconds = sim_seconds
+        cpu = _service_cpu_ms(outcome.log_file)
+        if keep_log is not None:
+            keep_log.parent.mkdir(parents=True, exist_ok=True)
+            keep_log.write_bytes(outcome.log_file.read_bytes())
         camera = len(stamps[rgb])
         vision = len(set(stamps[pose]) & set(stamps[rgb]))
         return {
@@ -128,7 +136,18 @@ def service_rate(sim_seconds: float, vision_args: list[str]) -> dict[str, object
             "service_real_time_factor": round(outcome.real_time_factor, 3),
             "measured_fps": {name: round(len(at) / seconds, 2) for name, at in sorted(measured.items())},
             "service_sim_seconds": seconds,
+            "service_cpu_ms_per_frame": cpu,
         }
+
+
+def _service_cpu_ms(log_file: Path) -> float | None:
+    """The vision service's own figure from its closing log line: its process's CPU time per
+    frame [ms] (every thread of the process, the heavy detectors' child processes apart)."""
+    import re
+
+    pattern = re.compile(r"(\d+) frames processed \(([\d.]+) ms each, ([\d.]+) ms CPU each\)")
+    found = [m for line in log_file.read_text(errors="replace").splitlines() if (m := pattern.search(line))]
+    return float(found[-1].group(3)) if found else None
 
 
 def _rate(
@@ -153,7 +172,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--vision-args", default="", help="flags for surrogate vision, e.g. '--detectors marker'")
     args = parser.parse_args(argv)
     if args.no_pipelines:
-        only: dict[str, object] = {**service_rate(args.service_seconds, args.vision_args.split()), "targets": TARGETS}
+        only: dict[str, object] = {
+            **service_rate(args.service_seconds, args.vision_args.split(), args.json.with_suffix(".log")),
+            "targets": TARGETS,
+        }
         only.update(vision_args=args.vision_args, load_average_1min=round(os.getloadavg()[0], 1))
         print(json.dumps(only, indent=1))
         args.json.parent.mkdir(parents=True, exist_ok=True)
@@ -201,7 +223,11 @@ def main(argv: list[str] | None = None) -> int:
         runs.setdefault("slam_fps", []).append(len(slam_frames) / (time.perf_counter() - start))
         runs.setdefault("slam_fps_cpu", []).append(len(slam_frames) / (time.process_time() - start_cpu))
     medians = {key: round(statistics.median(values), 1) for key, values in runs.items()}
-    service_figures = {} if args.no_service else service_rate(args.service_seconds, args.vision_args.split())
+    service_figures = (
+        {}
+        if args.no_service
+        else service_rate(args.service_seconds, args.vision_args.split(), args.json.with_suffix(".log"))
+    )
     figures: dict[str, object] = {
         **medians,
         **service_figures,

@@ -225,6 +225,23 @@ def test_camera_odometry_is_interpolated_to_the_frame_stamp() -> None:
     np.testing.assert_allclose(se3.log(base)[5], 0.001, atol=1e-9)
     np.testing.assert_allclose(base[0, 3], 0.0005, atol=1e-6)
     assert "no sim/odom within 50 ms" in str(poses.at(200_000_000))
+    # samples lost on the bus: across a 200 ms gap the two either side are still interpolated
+    poses.add_odometry(odometry(220_000_000, 0.022, 0.044))
+    poses.add_transforms(
+        transforms.model_copy(
+            update={
+                "transforms": [
+                    t.model_copy(update={"timestamp": Time.from_ns(220_000_000)}) for t in transforms.transforms[:1]
+                ]
+            }
+        )
+    )
+    across = poses.at(120_000_000)
+    assert isinstance(across, np.ndarray)
+    base = across @ se3.inverse(BASE_FROM_CAMERA)
+    np.testing.assert_allclose(se3.log(base)[5], 0.024, atol=1e-9)
+    np.testing.assert_allclose(base[0, 3], 0.012, atol=1e-4)
+    assert "no sim/odom within 50 ms" in str(poses.at(300_000_000))  # none after: no extrapolation
 
 
 def test_a_camera_without_calibration_is_reported_and_nothing_piles_up(rig, caplog) -> None:  # type: ignore[no-untyped-def]

@@ -8,7 +8,8 @@ to 0.55 of 2.0 camera frames per second, against 2.45 of 3.35 with the markers a
 detectors' Python parts hold the GIL, and a niced thread that holds it but is not scheduled
 stalls the frame loop (priority inversion); a process has its own GIL, and its niceness then
 only lets everything else go first. A frame is pickled over a pipe (~2.1 MB at 640x480), a few
-times a second at most.
+times a second at most: not through the pipe itself, which would block the frame loop until
+the niced child has read it, but through shared memory (:mod:`.frame_handoff`).
 
 The child is started with ``spawn`` (no copy of the parent's threads, Zenoh sessions or OpenMP
 state), loads the detector's model files before the worker reports ready, and exits when the
@@ -29,6 +30,7 @@ from multiprocessing.connection import Connection
 from typing import Any
 
 from services.vision.detector_worker import HeavyJob, HeavyResult
+from services.vision.frame_handoff import FrameReceiver, FrameSender
 
 log = logging.getLogger("surrogate.vision")
 
@@ -49,17 +51,20 @@ def _serve(name: str, nice: int, conn: Connection, parent_pid: int) -> None:
     if callable(prepare):
         prepare()
     conn.send("ready")
+    frames = FrameReceiver()
     while True:
         try:
             message = conn.recv()
         except (EOFError, OSError):
             return
         if message is None:
+            frames.close()
             return
-        frame, context = message
+        header, context = message
         started, started_cpu = time.perf_counter(), time.process_time()
         try:
-            found = detector(frame.rgb, frame.depth, frame.intrinsics, context)
+            rgb, depth = frames.get(header)
+            found = detector(rgb, depth, header.intrinsics, context)
             error = None
         except Exception as exc:  # a detector's bug must not stop the worker
             logging.getLogger("surrogate.vision").exception("detector %s failed", name)
@@ -82,6 +87,7 @@ class ProcessDetectorWorker:
         self.seconds = 0.0
         self.cpu_seconds = 0.0
         self._job: HeavyJob | None = None
+        self._frames = FrameSender()
         self._launch()
 
     def _start(self) -> None:
@@ -132,7 +138,8 @@ class ProcessDetectorWorker:
             )
             self._start()
         self.await_ready()
-        self._conn.send((job.frame, job.context))
+        frame = job.frame
+        self._conn.send((self._frames.put(frame.stamp_ns, frame.rgb, frame.depth, frame.intrinsics), job.context))
         self._job = job
 
     def poll(self) -> HeavyResult | None:
@@ -168,3 +175,4 @@ class ProcessDetectorWorker:
             self._process.terminate()
             self._process.join(timeout=5.0)
         self._conn.close()
+        self._frames.close()

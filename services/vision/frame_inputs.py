@@ -154,10 +154,17 @@ class CameraOdometry:
     """``odom → head_camera_optical`` at a stamp, from ``sim/odom`` and ``sim/tf`` (50 Hz each),
     each interpolated on SE(3) between the samples either side of the stamp (the newest one at
     or before it if none after has come yet). Interpolation matters: a 20 ms old sample while the
-    base turns at 0.15 rad/s is 3 mrad off, more than the visual odometry's own error."""
+    base turns at 0.15 rad/s is 3 mrad off, more than the visual odometry's own error.
 
-    def __init__(self, max_age_ns: int = 50_000_000, keep: int = 64) -> None:
+    Samples either side may be up to ``max_gap_ns`` apart (250 ms): on loaded cores the bus
+    drops some 50 Hz samples (measured beside the sim and the camera at load ~32: half of
+    vision's frames were skipped for want of a sample within 50 ms before them), and between
+    two samples of a smooth motion the interpolation still holds. Without a sample after the
+    stamp, the one before must be at most ``max_age_ns`` old (50 ms: no extrapolation)."""
+
+    def __init__(self, max_age_ns: int = 50_000_000, keep: int = 64, max_gap_ns: int = 250_000_000) -> None:
         self.max_age_ns = max_age_ns
+        self.max_gap_ns = max_gap_ns
         self.keep = keep
         self._odom: list[tuple[int, np.ndarray]] = []
         self._camera: list[tuple[int, np.ndarray]] = []
@@ -173,8 +180,8 @@ class CameraOdometry:
                 self._camera = ([*self._camera, (t.timestamp.to_ns(), pose)])[-self.keep :]
 
     def at(self, stamp_ns: int) -> np.ndarray | str:
-        odom = _at_or_before(self._odom, stamp_ns, self.max_age_ns)
-        camera = _at_or_before(self._camera, stamp_ns, self.max_age_ns)
+        odom = _at_or_before(self._odom, stamp_ns, self.max_age_ns, self.max_gap_ns)
+        camera = _at_or_before(self._camera, stamp_ns, self.max_age_ns, self.max_gap_ns)
         if odom is None:
             return f"no sim/odom within {self.max_age_ns * 1e-6:.0f} ms before the frame at {stamp_ns * 1e-9:.3f} s"
         if camera is None:
@@ -185,21 +192,27 @@ class CameraOdometry:
         return odom @ camera
 
     def base_from_camera(self, stamp_ns: int) -> np.ndarray | None:
-        return _at_or_before(self._camera, stamp_ns, self.max_age_ns)
+        return _at_or_before(self._camera, stamp_ns, self.max_age_ns, self.max_gap_ns)
 
 
-def _at_or_before(items: list[tuple[int, np.ndarray]], stamp_ns: int, max_age_ns: int) -> np.ndarray | None:
-    """The pose at ``stamp_ns``: interpolated between the samples around it, else the newest one
-    before it, if that is at most ``max_age_ns`` older; ``None`` otherwise."""
+def _at_or_before(
+    items: list[tuple[int, np.ndarray]], stamp_ns: int, max_age_ns: int, max_gap_ns: int | None = None
+) -> np.ndarray | None:
+    """The pose at ``stamp_ns``: interpolated between the nearest samples around it if they are
+    at most ``max_gap_ns`` apart (default ``max_age_ns``), else the newest one before it if that
+    is at most ``max_age_ns`` older; ``None`` otherwise."""
+    gap = max_age_ns if max_gap_ns is None else max_gap_ns
     before = after = None
     for stamp, pose in items:
-        if stamp <= stamp_ns and stamp_ns - stamp <= max_age_ns:
+        if stamp <= stamp_ns:
             before = (stamp, pose)
-        elif stamp > stamp_ns and after is None and stamp - stamp_ns <= max_age_ns:
+        elif after is None:
             after = (stamp, pose)
     if before is None:
         return None
-    if after is None or before[0] == stamp_ns:
+    if before[0] == stamp_ns:
         return before[1]
-    fraction = (stamp_ns - before[0]) / (after[0] - before[0])
-    return before[1] @ se3.exp(fraction * se3.log(se3.inverse(before[1]) @ after[1]))
+    if after is not None and after[0] - before[0] <= gap:
+        fraction = (stamp_ns - before[0]) / (after[0] - before[0])
+        return before[1] @ se3.exp(fraction * se3.log(se3.inverse(before[1]) @ after[1]))
+    return before[1] if stamp_ns - before[0] <= max_age_ns else None

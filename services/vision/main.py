@@ -273,15 +273,20 @@ def run(bus: Bus, cfg: VisionConfig, stop: threading.Event) -> None:
         node.heavy.names,
         "on" if node.slam else "off",
     )
+    started_cpu = time.process_time()
     try:
         for tick in ticks(bus, 1.0 / cfg.rate_hz, stop, participant=cfg.participant):
             node.step(tick.lockstep)
     finally:
         per_frame = 1000 * node.seconds / node.frames if node.frames else 0.0
+        # the whole process's CPU (frame loop, bus threads, waiting for ticks) over its frames;
+        # the heavy detectors' child processes are counted in their own summary
+        cpu_per_frame = 1000 * (time.process_time() - started_cpu) / node.frames if node.frames else 0.0
         log.info(
-            "%d frames processed (%.1f ms each), heavy detectors: %s, skipped: %s",
+            "%d frames processed (%.1f ms each, %.1f ms CPU each), heavy detectors: %s, skipped: %s",
             node.frames,
             per_frame,
+            cpu_per_frame,
             node.heavy.summary(),
             dict(node.skipped) or "none",
         )
