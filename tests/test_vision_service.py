@@ -254,3 +254,31 @@ def test_a_camera_without_calibration_is_reported_and_nothing_piles_up(rig, capl
     assert detections == []
     assert len(node.matcher._parts) <= node.matcher.max_pending
     assert any("never completed (missing info)" in r.getMessage() for r in caplog.records)
+
+
+def test_a_frame_waits_for_odometry_that_comes_after_it(rig, caplog) -> None:  # type: ignore[no-untyped-def]
+    """On loaded cores ``sim/odom`` can arrive after the camera's frame: the frame is held (not
+    skipped) and processed once a sample at or after its stamp has come; one whose odometry never
+    comes is processed after a few newer frames with what there is, here skipped with the reason."""
+    _bus, camera, node, detections, _objects = rig
+    rgb, depth = render_marker(*marker_pose(1.0, (10.0, -15.0, 5.0)))
+    camera.frame(PERIOD_NS, rgb, depth)
+    assert node.step() == 1
+    odom_publish, tf_publish = camera.odom.publish, camera.tf.publish
+    camera.odom.publish = camera.tf.publish = lambda message: None  # type: ignore[method-assign]
+    camera.frame(2 * PERIOD_NS, rgb, depth)
+    assert node.step() == 0 and len(node.waiting) == 1  # held, not skipped
+    camera.odom.publish, camera.tf.publish = odom_publish, tf_publish  # type: ignore[method-assign]
+    camera.frame(3 * PERIOD_NS, rgb, depth)
+    assert node.step() == 2  # the held one (odometry interpolated) and the new one
+    assert [d.header.stamp_ns for d in detections] == [PERIOD_NS, 2 * PERIOD_NS, 3 * PERIOD_NS]
+    assert not node.skipped
+    # odometry that never comes: 4 frames wait, the 5th pushes the oldest through, skipped
+    camera.odom.publish = camera.tf.publish = lambda message: None  # type: ignore[method-assign]
+    with caplog.at_level(logging.WARNING, logger="surrogate.vision"):
+        for i in range(4, 9):
+            camera.frame(i * PERIOD_NS + 300_000_000, rgb, depth)
+            assert node.step() == 0
+    assert len(node.waiting) == 4
+    assert node.skipped["no sim/odom within 50 ms before the frame"] == 1
+    assert "no sim/odom within 50 ms" in caplog.text

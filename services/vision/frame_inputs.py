@@ -191,6 +191,11 @@ class CameraOdometry:
             )
         return odom @ camera
 
+    def caught_up(self, stamp_ns: int) -> bool:
+        """Whether both streams have a sample at or after ``stamp_ns`` (else a frame at that
+        stamp can wait for them: on loaded cores they may arrive after the camera's frame)."""
+        return bool(self._odom and self._camera) and min(self._odom[-1][0], self._camera[-1][0]) >= stamp_ns
+
     def base_from_camera(self, stamp_ns: int) -> np.ndarray | None:
         return _at_or_before(self._camera, stamp_ns, self.max_age_ns, self.max_gap_ns)
 

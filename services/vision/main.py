@@ -72,6 +72,8 @@ from sim.textures import HMD_MARKER_ID
 log = logging.getLogger("surrogate.vision")
 MAP_FRAME = "map"
 HMD_MARKER = f"marker_{HMD_MARKER_ID}"
+MAX_WAITING_FRAMES = 4
+"""Frames held for odometry that has not arrived yet (each then processed, or skipped with the reason)."""
 
 
 class VisionConfig(BaseModel):
@@ -136,6 +138,8 @@ class VisionNode:
             name: bus.publisher(f"vision/{name}") for name in ("detections", "camera_pose", "objects", "object_poses")
         }
         self.frames = 0
+        self.waiting: list[RgbdFrame] = []
+        """Decoded frames waiting for their odometry, oldest first."""
         self.skipped: Counter[str] = Counter()
         self.seconds = 0.0
 
@@ -157,15 +161,22 @@ class VisionNode:
         frames, reasons = self.matcher.complete()
         for reason in reasons:
             self._skip(reason)
-        done = 0
         for stamp, parts in frames:
             frame = decode_frame(stamp, parts)
             if isinstance(frame, str):
                 self._skip(frame)
-                continue
+            else:
+                self.waiting.append(frame)
+        done = 0
+        while self.waiting and self.odometry.caught_up(self.waiting[0].stamp_ns):
             started = time.perf_counter()
-            if self.process(frame, lockstep):
-                done += 1
+            done += self.process(self.waiting.pop(0), lockstep)
+            self.seconds += time.perf_counter() - started
+        # frames whose odometry has not come (on loaded cores it can arrive after the camera's
+        # frame) wait for it, a few at most; the oldest is then processed with what there is
+        while len(self.waiting) > MAX_WAITING_FRAMES:
+            started = time.perf_counter()
+            done += self.process(self.waiting.pop(0), lockstep)
             self.seconds += time.perf_counter() - started
         return done
 
