@@ -16,8 +16,8 @@
   ``service_frames_fraction`` = vision's frames / the camera's frames (1.0: every camera frame)
   and ``camera_fps`` (what the camera delivered); ``measured_fps.<object>``: the frames per
   second in which each object was measured (not carried: the heavy detectors run at their own
-  pace, :mod:`services.vision.detector_worker`); ``service_cpu_ms_per_frame``: the vision
-  process's CPU time per frame it processed (its closing log line; every thread of it, the heavy
+  pace, :mod:`services.vision.detector_worker`); the stack's log is kept beside the JSON
+  (``PATH`` with ``.stack.log``); ``service_cpu_ms_per_frame``: the vision process's CPU time per frame it processed (its closing log line; every thread of it, the heavy
   detectors' child processes apart), the figure that says whether it fits beside the sim and the
   camera on two cores (≲ 25-30 ms at 15 fps). ``--vision-args`` passes flags to
   ``surrogate vision`` (default: none, so every detector runs); the robot starts 1.2 m in front of
@@ -173,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.no_pipelines:
         only: dict[str, object] = {
-            **service_rate(args.service_seconds, args.vision_args.split(), args.json.with_suffix(".log")),
+            **service_rate(args.service_seconds, args.vision_args.split(), args.json.with_suffix(".stack.log")),
             "targets": TARGETS,
         }
         only.update(vision_args=args.vision_args, load_average_1min=round(os.getloadavg()[0], 1))
@@ -226,7 +226,7 @@ def main(argv: list[str] | None = None) -> int:
     service_figures = (
         {}
         if args.no_service
-        else service_rate(args.service_seconds, args.vision_args.split(), args.json.with_suffix(".log"))
+        else service_rate(args.service_seconds, args.vision_args.split(), args.json.with_suffix(".stack.log"))
     )
     figures: dict[str, object] = {
         **medians,
