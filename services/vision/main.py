@@ -8,7 +8,8 @@ camera frame completed since the last tick, once, in stamp order:
 
 1. the frame is decoded and checked (:mod:`.frame_inputs`); a frame of the wrong size or
    encoding, depth with NaN or no reading at all, no usable calibration, a part out of order, or
-   no odometry at its stamp is skipped with a logged reason and gives no detection;
+   no odometry at its stamp is skipped with a logged reason and gives no detection (a frame
+   whose odometry has not arrived yet waits for it first, up to :data:`MAX_WAITING_FRAMES`);
 2. SLAM (:mod:`.slam.tracker`) updates the camera's pose in ``map``;
 3. the light detectors (:mod:`.detectors`: the markers) run on the frame; the heavy ones (the
    can, the forearm) each run in a child process (:mod:`.detector_process`) on the newest frame
