@@ -8,7 +8,8 @@ camera frame completed since the last tick, once, in stamp order:
 
 1. the frame is decoded and checked (:mod:`.frame_inputs`); a frame of the wrong size or
    encoding, depth with NaN or no reading at all, no usable calibration, a part out of order, or
-   no odometry at its stamp is skipped with a logged reason and gives no detection;
+   no odometry at its stamp is skipped with a logged reason and gives no detection (a frame
+   whose odometry has not arrived yet waits for it first, up to :data:`MAX_WAITING_FRAMES`);
 2. SLAM (:mod:`.slam.tracker`) updates the camera's pose in ``map``;
 3. the light detectors (:mod:`.detectors`: the markers) run on the frame; the heavy ones (the
    can, the forearm) each run in a child process (:mod:`.detector_process`) on the newest frame
@@ -72,6 +73,8 @@ from sim.textures import HMD_MARKER_ID
 log = logging.getLogger("surrogate.vision")
 MAP_FRAME = "map"
 HMD_MARKER = f"marker_{HMD_MARKER_ID}"
+MAX_WAITING_FRAMES = 4
+"""Frames held for odometry that has not arrived yet (each then processed, or skipped with the reason)."""
 
 
 class VisionConfig(BaseModel):
@@ -136,6 +139,8 @@ class VisionNode:
             name: bus.publisher(f"vision/{name}") for name in ("detections", "camera_pose", "objects", "object_poses")
         }
         self.frames = 0
+        self.waiting: list[RgbdFrame] = []
+        """Decoded frames waiting for their odometry, oldest first."""
         self.skipped: Counter[str] = Counter()
         self.seconds = 0.0
 
@@ -157,15 +162,22 @@ class VisionNode:
         frames, reasons = self.matcher.complete()
         for reason in reasons:
             self._skip(reason)
-        done = 0
         for stamp, parts in frames:
             frame = decode_frame(stamp, parts)
             if isinstance(frame, str):
                 self._skip(frame)
-                continue
+            else:
+                self.waiting.append(frame)
+        done = 0
+        while self.waiting and self.odometry.caught_up(self.waiting[0].stamp_ns):
             started = time.perf_counter()
-            if self.process(frame, lockstep):
-                done += 1
+            done += self.process(self.waiting.pop(0), lockstep)
+            self.seconds += time.perf_counter() - started
+        # frames whose odometry has not come (on loaded cores it can arrive after the camera's
+        # frame) wait for it, a few at most; the oldest is then processed with what there is
+        while len(self.waiting) > MAX_WAITING_FRAMES:
+            started = time.perf_counter()
+            done += self.process(self.waiting.pop(0), lockstep)
             self.seconds += time.perf_counter() - started
         return done
 
@@ -273,15 +285,20 @@ def run(bus: Bus, cfg: VisionConfig, stop: threading.Event) -> None:
         node.heavy.names,
         "on" if node.slam else "off",
     )
+    started_cpu = time.process_time()
     try:
         for tick in ticks(bus, 1.0 / cfg.rate_hz, stop, participant=cfg.participant):
             node.step(tick.lockstep)
     finally:
         per_frame = 1000 * node.seconds / node.frames if node.frames else 0.0
+        # the whole process's CPU (frame loop, bus threads, waiting for ticks) over its frames;
+        # the heavy detectors' child processes are counted in their own summary
+        cpu_per_frame = 1000 * (time.process_time() - started_cpu) / node.frames if node.frames else 0.0
         log.info(
-            "%d frames processed (%.1f ms each), heavy detectors: %s, skipped: %s",
+            "%d frames processed (%.1f ms each, %.1f ms CPU each), heavy detectors: %s, skipped: %s",
             node.frames,
             per_frame,
+            cpu_per_frame,
             node.heavy.summary(),
             dict(node.skipped) or "none",
         )
