@@ -10,7 +10,7 @@ import pytest
 from ssvep_sessions import short_scenario
 
 from services.experiments.bci_closed_loop import ClosedLoopConfig, pooled, run_subject
-from services.experiments.bci_online import pooled_sessions
+from services.experiments.bci_online_scoring import pooled_sessions
 from services.experiments.seeds import parse_seeds
 
 

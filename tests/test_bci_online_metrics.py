@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from services.experiments.bci_online import config_from
+from services.experiments.bci_online_config import config_from
 from services.experiments.bci_online_metrics import AttentionEvent, IntentEvent, gaze_segments, online_figures
 
 
