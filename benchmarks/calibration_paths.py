@@ -26,9 +26,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import threading
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -36,126 +34,24 @@ sys.path[:0] = [str(Path(__file__).resolve().parents[1]), str(Path(__file__).res
 
 import lsl_loopback  # noqa: E402,F401  (LSLAPICFG for every LSL process started here)
 from _bus_harness import REPO, RESULTS, child_env, router, surrogate, table  # noqa: E402
+from cue_block_run import CueBlock, record_cue_block  # noqa: E402
 
-from schemas.base import Message  # noqa: E402
-from schemas.bci import CalibrationCue  # noqa: E402
-from schemas.registry import topic  # noqa: E402
-from schemas.robot import Clock  # noqa: E402
-from services.bus import open_bus  # noqa: E402
 from services.config import BusConfig  # noqa: E402
 from services.experiments.seeds import parse_seeds  # noqa: E402
-from services.ssvep.calibration import CALIBRATION_SESSION_OFFSET  # noqa: E402
 from services.ssvep.online import OnlineDecoderConfig  # noqa: E402
-from services.subscription import Received  # noqa: E402
 
 PATHS = ("in-process", "wire", "lsl")
-AMP = "amp"  # the namespace of the "amplifier" (synthesizer + lsl-out) on the LSL path
 TRIALS_PER_CLASS = 6
-N_CLASSES = 4
 WINDOW_S = OnlineDecoderConfig().window_s  # what the hybrid classifies (as the experiment's own calibration)
 
 
-def relay_to(pub: Any) -> Callable[[Received[Message]], None]:
-    def relay(item: Received[Message]) -> None:
-        pub.publish(item.message)
-
-    return relay
-
-
 def record_block(seed: int, endpoint: str, run_dir: Path, via_lsl: bool, pace: float) -> Path:
-    """One cued block of subject ``seed`` over the wire, recorded; returns the recording."""
+    """One cued block of subject ``seed`` over the wire (``tests/cue_block_run.py``), recorded;
+    returns the recording."""
     recording = run_dir / f"block_{'lsl' if via_lsl else 'wire'}_{seed}.mcap"
-    synth = ["eeg", "--subject-seed", str(seed), "--session-seed", str(seed + CALIBRATION_SESSION_OFFSET)]
-    main = {
-        "recorder": ["record", "--out", str(recording)],
-        "ui": ["cue-block", "--seed", str(seed), "--trials-per-class", str(TRIALS_PER_CLASS)],
-        "user": ["cue-follower", "--seed", str(seed)],
-        "eeg": ["eeg", "--source", "lsl", "--stream", f"{AMP}-eeg"] if via_lsl else synth,
-    }
-    amp = {"lsl_out": ["lsl-out", "--name-prefix", AMP], "eeg": synth} if via_lsl else {}
-    env = child_env(endpoint)
-    procs: list[subprocess.Popen[bytes]] = []
-    logs = []
-
-    def start(name: str, args: list[str], namespace: str = "") -> None:
-        log = (run_dir / f"{recording.stem}_{namespace or 'main'}_{name}.log").open("w")
-        logs.append(log)
-        extra = ["--namespace", namespace] if namespace else []
-        procs.append(
-            subprocess.Popen(surrogate(*args, *extra), cwd=REPO, env=env, stdout=log, stderr=subprocess.STDOUT)
-        )
-
+    block = CueBlock(seed, seed, TRIALS_PER_CLASS, via_lsl=via_lsl, pace=pace, end_timeout_s=60 + 3 * 200 / pace)
     config = BusConfig(connect=(endpoint,), role="evaluator")
-    bus = open_bus(config)
-    amp_bus = open_bus(config.model_copy(update={"namespace": AMP})) if via_lsl else None
-    cues: list[CalibrationCue] = []
-
-    def keep_cue(item: Received[Message]) -> None:
-        if isinstance(item.message, CalibrationCue):
-            cues.append(item.message)
-
-    subs = [bus.subscribe("ui/cue", callback=keep_cue)]
-    clocks = [bus.publisher("sim/clock")]
-    if amp_bus is not None:  # the amplifier's synthesizer sees what the user sees: relay stimuli, attention
-        for key in (topic("ui/stimuli").name, topic("user/attention").name):
-            subs.append(bus.subscribe(key, callback=relay_to(amp_bus.publisher(key))))
-        clocks.append(amp_bus.publisher("sim/clock"))
-    stop = threading.Event()
-
-    def run_clock() -> None:
-        now = 1_000_000_000
-        while not stop.is_set():
-            now += 10_000_000
-            for pub in clocks:
-                pub.publish(Clock(header=pub.header(now), real_time_factor=pace))
-            time.sleep(0.01 / pace)
-
-    clock_thread = threading.Thread(target=run_clock, daemon=True)
-
-    def wait_alive(on_bus, names: set[str], tick=None) -> None:  # type: ignore[no-untyped-def]
-        deadline = time.monotonic() + 90
-        while not names <= on_bus.alive_services():
-            if any(p.poll() is not None for p in procs) or time.monotonic() > deadline:
-                raise RuntimeError(f"{names - on_bus.alive_services()} did not come up (logs in {run_dir})")
-            if tick is not None:  # lsl-out creates its streams once the sim clock runs
-                tick.publish(Clock(header=tick.header(1_000_000_000), real_time_factor=pace))
-            time.sleep(0.2)
-
-    n_trials = N_CLASSES * TRIALS_PER_CLASS
-    try:
-        for name, args in amp.items():
-            start(name, args, AMP)
-        if amp_bus is not None:
-            wait_alive(amp_bus, set(amp), clocks[1])
-        for name, args in main.items():
-            start(name, args)
-        wait_alive(bus, set(main))
-        time.sleep(1.0)  # the recorder's subscriptions
-        clock_thread.start()
-        deadline = time.monotonic() + 60 + 3 * 200 / pace
-        while not any(c.trial == n_trials for c in cues):
-            if time.monotonic() > deadline or any(p.poll() is not None for p in procs):
-                raise RuntimeError(f"the block did not end ({len(cues)} cues; logs in {run_dir})")
-            time.sleep(0.5)
-        time.sleep(0.5)
-    finally:
-        stop.set()
-        if clock_thread.is_alive():  # no publishing while the bus closes
-            clock_thread.join(timeout=5)
-        for sub in subs:
-            sub.close()
-        bus.close()
-        if amp_bus is not None:
-            amp_bus.close()
-        for proc in reversed(procs):  # the recorder last
-            proc.terminate()
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-        for log in logs:
-            log.close()
-    return recording
+    return record_cue_block(block, config, child_env(endpoint), run_dir, recording).recording
 
 
 def calibrate(seed: int, path: str, run_dir: Path, pace: float) -> tuple[Path, str]:

@@ -9,19 +9,14 @@ the same size."""
 from __future__ import annotations
 
 import subprocess
-import threading
-import time
 from pathlib import Path
 
 import lsl_loopback  # noqa: F401  (LSLAPICFG for the LSL processes)
 import numpy as np
 import pytest
 from conftest import REPO, surrogate_command
+from cue_block_run import CueBlock, record_cue_block
 
-from schemas.base import Message
-from schemas.bci import CalibrationCue, EegChunk
-from schemas.robot import Clock
-from services.bus import open_bus
 from services.config import BusConfig
 from services.eeg.session import Trial, synthesize_session
 from services.eeg.stimuli import StimulusTiming
@@ -31,7 +26,6 @@ from services.ssvep.calibration import CalibrationConfig, calibrate
 from services.ssvep.filterbank import FilterBankDesign, filter_continuous
 from services.ssvep.model_file import load_model
 from services.ssvep.templates import PhaseLockedTemplates
-from services.subscription import Received
 
 SUBJECT = 4
 FREQS = (6.0, 8.0, 9.0, 10.0)
@@ -40,7 +34,6 @@ TRIALS_PER_CLASS = 3
 N_TRIALS = len(FREQS) * TRIALS_PER_CLASS
 PACE = 6.0
 WINDOW_S = 2.0
-AMP = "amp"  # the namespace of the "amplifier" (synthesizer + lsl-out) in the LSL run
 
 
 def held_out_accuracy(model: PhaseLockedTemplates, seed: int = 11, per_class: int = 8) -> float:
@@ -66,111 +59,12 @@ def in_process_accuracy() -> float:
     return held_out_accuracy(calibrate(SUBJECT, cfg))
 
 
-def _wait_alive(bus, names: set[str], procs: list[subprocess.Popen], timeout: float = 40.0) -> None:
-    deadline = time.monotonic() + timeout
-    while not names <= bus.alive_services():
-        assert all(p.poll() is None for p in procs), "a service exited while starting"
-        assert time.monotonic() < deadline, f"{names - bus.alive_services()} did not come up"
-        time.sleep(0.1)
-
-
 def record_block(router: BusConfig, bus_env: dict[str, str], tmp_path: Path, via_lsl: bool) -> tuple[Path, list[float]]:
     """Run the block; returns the recording and, via LSL, the sim-time error of the EEG stamps [s]."""
-    recording = tmp_path / "calibration.mcap"
-    synth = ["eeg", "--subject-seed", str(SUBJECT), "--session-seed", "7000004"]
-    main = {
-        "recorder": ["record", "--out", str(recording)],
-        "ui": ["cue-block", "--seed", "3", "--trials-per-class", str(TRIALS_PER_CLASS), "--rest-before-s", "5"],
-        "user": ["cue-follower", "--seed", "3"],
-        "eeg": ["eeg", "--source", "lsl", "--stream", f"{AMP}-eeg"] if via_lsl else synth,
-    }
-    amp = {"lsl_out": ["lsl-out", "--name-prefix", AMP], "eeg": synth} if via_lsl else {}
-    procs: list[subprocess.Popen] = []
-    logs = []
-
-    def start(name: str, args: list[str], namespace: str = "") -> None:
-        log = (tmp_path / f"{namespace or 'main'}_{name}.log").open("w")
-        logs.append(log)
-        extra = ["--namespace", namespace] if namespace else []
-        procs.append(
-            subprocess.Popen(
-                surrogate_command(*args, *extra), cwd=REPO, env=bus_env, stdout=log, stderr=subprocess.STDOUT
-            )
-        )
-
-    bus = open_bus(router)
-    amp_bus = open_bus(router.model_copy(update={"namespace": AMP})) if via_lsl else None
-    cues: list[CalibrationCue] = []
-    chunks: dict[str, dict[int, int]] = {"main": {}, "amp": {}}  # first_sample -> stamp_ns
-
-    def keep_cue(item: Received[Message]) -> None:
-        assert isinstance(item.message, CalibrationCue)
-        cues.append(item.message)
-
-    def keep_chunk(where: str):  # type: ignore[no-untyped-def]
-        def keep(item: Received[Message]) -> None:
-            assert isinstance(item.message, EegChunk)
-            chunks[where][item.message.first_sample] = item.message.header.stamp_ns
-
-        return keep
-
-    subs = [bus.subscribe("ui/cue", callback=keep_cue), bus.subscribe("bci/eeg", callback=keep_chunk("main"))]
-    clocks = [bus.publisher("sim/clock")]
-    if amp_bus is not None:  # the amplifier's synthesizer sees what the user sees: relay stimuli and attention
-        relays = {key: amp_bus.publisher(key) for key in ("ui/stimuli", "user/attention")}
-        for key, pub in relays.items():
-            subs.append(bus.subscribe(key, callback=lambda item, pub=pub: pub.publish(item.message)))
-        subs.append(amp_bus.subscribe("bci/eeg", callback=keep_chunk("amp")))
-        clocks.append(amp_bus.publisher("sim/clock"))
-    stop = threading.Event()
-
-    def run_clock() -> None:
-        now = 1_000_000_000
-        while not stop.is_set():
-            now += 10_000_000
-            for pub in clocks:
-                pub.publish(Clock(header=pub.header(now), real_time_factor=PACE))
-            time.sleep(0.01 / PACE)
-
-    try:
-        for name, args in amp.items():
-            start(name, args, AMP)
-        if amp_bus is not None:  # lsl-out creates its streams once the sim clock runs: one reading
-            deadline, amp_clock = time.monotonic() + 40, clocks[1]
-            while not set(amp) <= amp_bus.alive_services():
-                assert time.monotonic() < deadline, f"{set(amp) - amp_bus.alive_services()} did not come up"
-                amp_clock.publish(Clock(header=amp_clock.header(1_000_000_000), real_time_factor=PACE))
-                time.sleep(0.2)
-        for name, args in main.items():
-            start(name, args)
-        _wait_alive(bus, set(main), procs)
-        time.sleep(1.0)  # the recorder's subscriptions
-        threading.Thread(target=run_clock, daemon=True).start()
-        deadline = time.monotonic() + 150
-        while not any(c.trial == N_TRIALS for c in cues):
-            assert time.monotonic() < deadline, f"the block did not end: {len(cues)} cues"
-            assert all(p.poll() is None for p in procs), "a service died"
-            time.sleep(0.2)
-        time.sleep(0.5)
-    finally:
-        stop.set()
-        for sub in subs:
-            sub.close()
-        bus.close()
-        if amp_bus is not None:
-            amp_bus.close()
-        for proc in reversed(procs):  # the recorder last
-            proc.terminate()
-            try:
-                proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-        for log in logs:
-            log.close()
-    assert sum(1 for c in cues if c.stimulus_id) == N_TRIALS
-    common = sorted(set(chunks["main"]) & set(chunks["amp"]))  # the same samples: the inlet was open first
-    errors = [(chunks["main"][k] - chunks["amp"][k]) * 1e-9 for k in common]
-    return recording, errors
+    block = CueBlock(SUBJECT, 3, TRIALS_PER_CLASS, via_lsl=via_lsl, pace=PACE, rest_before_s=5.0, start_timeout_s=40)
+    run = record_cue_block(block, router, bus_env, tmp_path, tmp_path / "calibration.mcap")
+    assert sum(1 for c in run.cues if c.stimulus_id) == N_TRIALS
+    return run.recording, run.stamp_errors_s()
 
 
 def fit(recording: Path, tmp_path: Path) -> PhaseLockedTemplates:
