@@ -1,8 +1,18 @@
 """The bounded recorder on the wire: a real router, a recorder process whose writer is slowed to
-~14 MB/s (``--zstd-level 19``, standing in for a slow disk) and a publisher process that floods it
-with camera frames and base velocity commands. Resident memory stays within the bound plus a
-stated margin; no command is lost; the drop counts are exact; heartbeat, summary metadata and
-exit status say so."""
+~6 MB/s (``--zstd-level 19`` on frames with 10 % noise, standing in for a slow disk) and a
+publisher process that floods it with camera frames and base velocity commands at several times
+what the writer takes (FLOOD_MB_S).
+Resident memory stays within the bound plus a stated margin; no command is lost; the drop counts
+are exact; heartbeat, summary metadata and exit status say so.
+
+The flood is paced, not as fast as the bus: samples first land in the raw subscription's FIFO
+(services/bus.py, bounded in samples, not bytes) until the recorder's transport thread moves
+them into its bounded queue. An unpaced flood arrives in well under a second, and on a loaded
+machine that thread is left waiting long enough for the FIFO to hold most of the flood (+65 and
++93 MB were seen at load 20-25); that measures the OS's scheduling, not the recorder's bound. At
+FLOOD_MB_S that thread keeps up (+34 to +48 MB at load 16-30, 52-64 of 110 frames dropped), while
+the writer still falls far behind: a recorder run with a 512 MB queue against the same check grew
+by +133 MB."""
 
 from __future__ import annotations
 
@@ -29,6 +39,11 @@ from services.subscription import Received
 pytestmark = pytest.mark.slow
 
 BOUND_MB = 16
+NOISE_FRACTION = 0.1
+"""Random share of each frame: zstd 19 then takes ~6 MB/s of them (30 MB/s without noise, where
+a loaded machine's flood, slowed more than the writer, did not always reach the bound)."""
+FLOOD_MB_S = 40.0
+"""Pace of the measured flood's frames [MB/s]: several times what the slowed writer takes."""
 MARGIN_MB = 48
 """Resident memory the recorder may add beyond its queue bound during the flood [MB]; measured
 +22-36 MB beyond the bound in 6 runs here. It holds the sample being validated (its JSON and its decoded
@@ -46,7 +61,20 @@ def rss_kb(pid: int, field: str = "VmRSS") -> int:
     raise LookupError(field)
 
 
-def flood(env: dict[str, str], images: int, commands_per_image: int) -> Counter[str]:
+def wait_for_empty_backlog(heartbeats: list[ServiceHealth], written: int, timeout_s: float = 60.0) -> None:
+    """Until a heartbeat says the recorder has written ``written`` messages and holds no backlog
+    (so the baseline is read with the warm-up on disk, not in the queue)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        for beat in heartbeats[-2:]:
+            found = re.search(r": (\d+) messages, \d+ invalid, backlog 0 ", beat.detail)
+            if found and int(found[1]) >= written:
+                return
+        time.sleep(0.1)
+    raise AssertionError(f"the warm-up was not written within {timeout_s} s: {heartbeats[-1:]}")
+
+
+def flood(env: dict[str, str], images: int, commands_per_image: int, rate_mb_s: float = 0.0) -> Counter[str]:
     result = subprocess.run(
         [
             sys.executable,
@@ -55,6 +83,10 @@ def flood(env: dict[str, str], images: int, commands_per_image: int) -> Counter[
             str(images),
             "--commands-per-image",
             str(commands_per_image),
+            "--rate-mb-s",
+            str(rate_mb_s),
+            "--noise-fraction",
+            str(NOISE_FRACTION),
         ],
         cwd=REPO,
         env={**env, "PYTHONPATH": str(REPO)},
@@ -91,7 +123,7 @@ def test_a_flooded_recorder_stays_bounded_keeps_every_command_and_counts_every_d
     heartbeats: list[ServiceHealth] = []
     try:
         with open_bus(router) as bus:
-            deadline = time.monotonic() + 20
+            deadline = time.monotonic() + 60
             while "recorder" not in bus.alive_services(timeout=0.5):
                 assert time.monotonic() < deadline and recorder.poll() is None, "the recorder did not come up"
 
@@ -101,7 +133,7 @@ def test_a_flooded_recorder_stays_bounded_keeps_every_command_and_counts_every_d
 
             bus.subscribe("diag/{service}", "recorder", callback=on_heartbeat)
             sent = flood(bus_env, images=10, commands_per_image=5)  # warm-up: full chunks, zstd sized for them
-            time.sleep(2.0)
+            wait_for_empty_backlog(heartbeats, sum(sent.values()))
             baseline_kb = rss_kb(recorder.pid)
             Path(f"/proc/{recorder.pid}/clear_refs").write_text("5")  # reset the peak (VmHWM) to now
             peak_kb = [baseline_kb]
@@ -113,7 +145,7 @@ def test_a_flooded_recorder_stays_bounded_keeps_every_command_and_counts_every_d
 
             sampler = threading.Thread(target=sample_rss, daemon=True)
             sampler.start()
-            sent += flood(bus_env, images=100, commands_per_image=20)
+            sent += flood(bus_env, images=100, commands_per_image=20, rate_mb_s=FLOOD_MB_S)
             time.sleep(1.5)  # a heartbeat during the backlog
             sampling.set()
             sampler.join()
@@ -137,7 +169,7 @@ def test_a_flooded_recorder_stays_bounded_keeps_every_command_and_counts_every_d
         f"resident memory {baseline_kb / 1e3:.0f} MB before the flood, peak +{growth_mb:.1f} MB (bound {BOUND_MB} MB)"
     )
     assert written[command_key] == sent[command_key] and dropped.get(command_key, 0) == 0, "a command was lost"
-    assert dropped[image_key] > 0, "the flood did not reach the bound: the test shows nothing"
+    assert dropped.get(image_key, 0) > 0, "the flood did not reach the bound: the test shows nothing"
     for key, count in sent.items():
         assert written[key] + dropped.get(key, 0) == count, f"{key}: the books do not balance"
     assert summary["dropped"] == str(sum(dropped.values()))
