@@ -15,6 +15,8 @@ import pytest
 from services.config import BusConfig
 
 REPO = Path(__file__).resolve().parents[1]
+ROUTER_START_TIMEOUT_S = 60.0
+"""How long a test router may take to listen: ~1 s quiet, over 10 s at load 25-30 (seen)."""
 
 
 def free_port() -> int:
@@ -51,7 +53,7 @@ def router() -> Iterator[BusConfig]:
         env={**os.environ, "SURROGATE_LOG": "WARNING"},
     )
     try:
-        wait_for_port(port)
+        wait_for_port(port, timeout=ROUTER_START_TIMEOUT_S)
         yield BusConfig(connect=(endpoint,), role="evaluator")  # tests read ground truth to check the stack
     finally:
         proc.terminate()
