@@ -32,7 +32,7 @@ FREQS = (6.0, 8.0, 9.0, 10.0)
 CHANNELS = ("PO7", "PO3", "POz", "PO4", "PO8", "O1", "Oz", "O2")
 TRIALS_PER_CLASS = 3
 N_TRIALS = len(FREQS) * TRIALS_PER_CLASS
-PACE = 6.0
+PACE = 12.0  # sim s per wall s of the block: the synthesizer, cue-block and the recorder run on sim time
 WINDOW_S = 2.0
 
 
