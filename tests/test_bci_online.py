@@ -38,7 +38,7 @@ def test_session_with_an_oracle_decoder_measures_its_delay(tmp_path: Path) -> No
     standin = str(REPO / "tests" / "bci_standin.py")
     cfg = OnlineConfig(
         scenario=short_scenario(tmp_path),
-        rtf=2.0,
+        rtf=0.0,  # lockstep as fast as it goes: the delay is on sim time, so it does not depend on the pace
         seed=3,
         log_dir=str(tmp_path / "logs"),
         warmup_s=0.0,
@@ -63,10 +63,11 @@ def test_session_with_an_oracle_decoder_measures_its_delay(tmp_path: Path) -> No
 )
 def test_session_with_the_real_synthesizer_and_decoder(tmp_path: Path) -> None:
     # a short calibration (10 s of rest) keeps the session under a minute; the figures of issue 4
-    # come from the full session (compose/scenarios/bci_online.yaml), not from this test
+    # come from the full session (compose/scenarios/bci_online.yaml), not from this test. Lockstep
+    # as fast as it goes (rtf 0): every window is decoded whatever the pace, so the figures hold
     cfg = OnlineConfig(
         scenario=short_scenario(tmp_path, first_rest_s=12.0),
-        rtf=1.0,
+        rtf=0.0,
         seed=1,
         warmup_s=10.0,
         ssvep_args=("--rest-calibration-s", "10"),
