@@ -23,7 +23,7 @@ def test_demo_records_and_summarises(tmp_path: Path) -> None:
         surrogate_command(
             "demo",
             "--duration",
-            "3",
+            "1",  # the recorder records the whole start-up, so 1 s after it is enough for every check
             "--out",
             str(out),
             "--json",

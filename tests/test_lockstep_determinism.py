@@ -106,11 +106,13 @@ def test_two_lockstep_bci_sessions_record_the_same_thing_whatever_the_load(tmp_p
     stimulus set, gaze, EEG chunk, score and intent is the same in both runs, to the byte."""
     from services.experiments.bci_online import OnlineConfig, run_online
 
-    scenario = short_scenario(tmp_path / "short.yaml", ["go: left", "select: stop"], first_rest_s=11, last_rest_s=2)
+    # 5 s of rest calibration (not 10): the decoder is calibrated before the first command all the
+    # same, and what is compared is every message, not how well it decodes
+    scenario = short_scenario(tmp_path / "short.yaml", ["go: left", "select: stop"], first_rest_s=6, last_rest_s=2)
 
     def session(name: str) -> dict[str, object]:
         cfg = OnlineConfig(
-            scenario=scenario, seed=3, rtf=0.0, warmup_s=10.0, ssvep_args=("--rest-calibration-s", "10"),
+            scenario=scenario, seed=3, rtf=0.0, warmup_s=5.0, ssvep_args=("--rest-calibration-s", "5"),
             log_dir=str(tmp_path / name),
         )  # fmt: skip
         return run_online(cfg)
