@@ -1,5 +1,5 @@
 """The bounded recorder on the wire: a real router, a recorder process whose writer is slowed to
-~6 MB/s (``--zstd-level 19`` on frames with 10 % noise, standing in for a slow disk) and a
+a few MB/s (``--zstd-level 19`` on frames with 25 % noise, standing in for a slow disk) and a
 publisher process that floods it with camera frames and base velocity commands at several times
 what the writer takes (FLOOD_MB_S).
 Resident memory stays within the bound plus a stated margin; no command is lost; the drop counts
@@ -10,9 +10,9 @@ The flood is paced, not as fast as the bus: samples first land in the raw subscr
 them into its bounded queue. An unpaced flood arrives in well under a second, and on a loaded
 machine that thread is left waiting long enough for the FIFO to hold most of the flood (+65 and
 +93 MB were seen at load 20-25); that measures the OS's scheduling, not the recorder's bound. At
-FLOOD_MB_S that thread keeps up (+34 to +48 MB at load 16-30, 52-64 of 110 frames dropped), while
-the writer still falls far behind: a recorder run with a 512 MB queue against the same check grew
-by +133 MB."""
+FLOOD_MB_S that thread keeps up (+32 to +51 MB over the warm-up's peak at load 9-11, 60-72 of
+110 frames dropped), while the writer still falls far behind: a recorder run with a 512 MB queue
+against the same check grew by +106 MB."""
 
 from __future__ import annotations
 
@@ -39,9 +39,10 @@ from services.subscription import Received
 pytestmark = pytest.mark.slow
 
 BOUND_MB = 16
-NOISE_FRACTION = 0.1
-"""Random share of each frame: zstd 19 then takes ~6 MB/s of them (30 MB/s without noise, where
-a loaded machine's flood, slowed more than the writer, did not always reach the bound)."""
+NOISE_FRACTION = 0.25
+"""Random share of each frame, so zstd 19 is slow on them (without noise a loaded machine's
+flood, slowed more than the writer, did not always reach the bound; with 10 % noise 24 of 110
+frames were dropped at load 9, too few to be sure of drops on a quiet machine)."""
 FLOOD_MB_S = 40.0
 """Pace of the measured flood's frames [MB/s]: several times what the slowed writer takes."""
 MARGIN_MB = 48
@@ -134,7 +135,10 @@ def test_a_flooded_recorder_stays_bounded_keeps_every_command_and_counts_every_d
             bus.subscribe("diag/{service}", "recorder", callback=on_heartbeat)
             sent = flood(bus_env, images=10, commands_per_image=5)  # warm-up: full chunks, zstd sized for them
             wait_for_empty_backlog(heartbeats, sum(sent.values()))
-            baseline_kb = rss_kb(recorder.pid)
+            # the baseline is the warm-up's peak, not the resident memory now: after the warm-up
+            # the allocator may hand freed chunk buffers back to the OS or not (148-191 MB seen
+            # here), and what grows back is the working set the warm-up already needed
+            baseline_kb = rss_kb(recorder.pid, "VmHWM")
             Path(f"/proc/{recorder.pid}/clear_refs").write_text("5")  # reset the peak (VmHWM) to now
             peak_kb = [baseline_kb]
             sampling = threading.Event()
@@ -166,7 +170,7 @@ def test_a_flooded_recorder_stays_bounded_keeps_every_command_and_counts_every_d
     growth_mb = (peak_kb[0] - baseline_kb) / 1e3
     print(
         f"sent {dict(sent)}; written {dict(written)}; dropped {dropped}; "
-        f"resident memory {baseline_kb / 1e3:.0f} MB before the flood, peak +{growth_mb:.1f} MB (bound {BOUND_MB} MB)"
+        f"resident memory {baseline_kb / 1e3:.0f} MB at the warm-up's peak, flood's peak +{growth_mb:.1f} MB (bound {BOUND_MB} MB)"
     )
     assert written[command_key] == sent[command_key] and dropped.get(command_key, 0) == 0, "a command was lost"
     assert dropped.get(image_key, 0) > 0, "the flood did not reach the bound: the test shows nothing"
