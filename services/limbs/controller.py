@@ -36,6 +36,7 @@ from schemas.planner import MotionGoal
 from services.limbs.eye_commands import eyes_led, eyes_towards
 from services.limbs.goal_preparation import REACH_TOLERANCE_M, PreparedGoal, prepare_goal
 from services.limbs.goals import CheckedGoal, GoalRefused, check_goal
+from services.limbs.look import LookHold, take_look_goal
 from services.limbs.plans import ActionPlan, MotionPlanner
 from services.limbs.preroll import settled_lead_in
 from services.limbs.rate_limits import (
@@ -133,11 +134,14 @@ class LimbController:
         self.holding_since_ns: int | None = None
         self.last_goal_id = ""
         self._pending: list[StatusUpdate] = []
+        self.look = LookHold(limb, self.kinematics, period_s)
 
     # -- goals ------------------------------------------------------------------------------------
     def on_goal(self, goal: MotionGoal, now_ns: int) -> list[StatusUpdate]:
         """Check a goal and start it (pre-empting a running one) or refuse it; in the background
         mode only the quick checks happen here and the rest at the goal's due tick (:meth:`step`)."""
+        if goal.action == "look":
+            return take_look_goal(self, goal, now_ns)
         try:
             if self.holding_since_ns is not None:
                 raise GoalRefused("holding: no recent sim/joint_states, so no goal can start until they are back")
@@ -195,6 +199,7 @@ class LimbController:
             )
         plan = prepared.plan
         self._coast = None
+        self.look.release()
         self.active = _Active(checked, plan, prepared.commands, prepared.reference, now_ns)
         self.last_goal_id = checked.goal_id
         detail = (
@@ -308,6 +313,8 @@ class LimbController:
     ) -> np.ndarray:
         held = self.limiter.position
         assert held is not None
+        if self.look.active:
+            return self.look.command(held, measured, velocity, out)
         a = self.active
         if a is None:  # after a goal's end: its lead-out, then the last command held
             if self._coast is None or len(self._coast) == 0:

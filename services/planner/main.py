@@ -7,7 +7,8 @@ encoders: camera and hand in the base), ``sim/wrench/right``, ``sim/grasp/right`
 Every ``--period-s`` of sim time (a lockstep participant, ``planner``) it runs one
 :class:`~services.planner.node.PlannerNode` tick and publishes ``planner/state`` (on change and
 once a second: state, display, offer, reason), ``planner/base_velocity`` (every tick; the walking
-controller applies it at the end of the step), ``motion/goal/right_arm`` and ``cmd/grasp``.
+controller applies it at the end of the step), ``motion/goal/right_arm``, ``cmd/grasp``, and the
+``look`` goals of :mod:`services.planner.gaze` on ``motion/goal/head`` and ``motion/goal/eyes``.
 """
 
 from __future__ import annotations
@@ -23,11 +24,12 @@ from schemas.base import Pose, Vector3
 from schemas.bci import Intent
 from schemas.foxglove import FrameTransforms
 from schemas.planner import MotionGoal, MotionStatus, PlannerState
-from schemas.robot import BaseVelocity, GraspCommand, GraspState, Odometry, Wrench
+from schemas.robot import BaseVelocity, GraspCommand, GraspState, LimbGroup, Odometry, Wrench
 from schemas.vision import Detections, MemorisedObjects
 from services.bus_api import Bus
 from services.planner.arm_sequences import ArmParams
 from services.planner.executor import Executor
+from services.planner.gaze import LookGoal
 from services.planner.node import PlannerNode, TickOutput
 from services.planner.targeted import params_for
 from services.planner.task_machine import TaskMachine
@@ -36,6 +38,7 @@ from services.ticks import ticks
 
 log = logging.getLogger("surrogate.planner")
 ARM_GROUP = "right_arm"
+LOOK_GROUPS: tuple[LimbGroup, ...] = ("head", "eyes")
 HAND = "right"
 
 
@@ -86,6 +89,8 @@ def run(bus: Bus, cfg: PlannerConfig, stop: threading.Event) -> None:
     }
     state_pub, velocity_pub = bus.publisher("planner/state"), bus.publisher("planner/base_velocity")
     goal_pub, grasp_pub = bus.publisher("motion/goal/{limb}", ARM_GROUP), bus.publisher("cmd/grasp")
+    look_pubs = [bus.publisher("motion/goal/{limb}", group) for group in LOOK_GROUPS]
+    looks = 0
     next_state_ns = 0
     log.info("planner for %s: Γ R = %.2f m round the head, M* %.2f m %s of the %s", cfg.task,
              params.comfort_radius_m, params.desired_distance_m, params.side, target)  # fmt: skip
@@ -108,6 +113,9 @@ def run(bus: Bus, cfg: PlannerConfig, stop: threading.Event) -> None:
                 grasp_pub,
                 force_state=tick.stamp_ns >= next_state_ns,
             )
+            if out.look is not None:
+                looks += 1
+                _publish_look(out.look, f"look-{looks}", tick.stamp_ns, look_pubs)
             if out.state_changed or tick.stamp_ns >= next_state_ns:
                 next_state_ns = tick.stamp_ns + int(cfg.state_period_s * 1e9)
     finally:
@@ -152,6 +160,14 @@ def _publish(out: TickOutput, now_ns: int, state_pub, velocity_pub, goal_pub, gr
                                     pose=Pose(position=Vector3(x=x, y=y, z=z))))  # fmt: skip
     for action in out.grasps:
         grasp_pub.publish(GraspCommand(header=grasp_pub.header(now_ns, "base"), hand=HAND, action=action))  # type: ignore[arg-type]
+
+
+def _publish_look(look: LookGoal, goal_id: str, now_ns: int, pubs: list) -> None:  # type: ignore[type-arg]
+    x, y, z = look.point_in_chest_m
+    log.info("look %s at %s: (%.3f, %.3f, %.3f) m chest", goal_id, look.looking_at, x, y, z)
+    for pub, group in zip(pubs, LOOK_GROUPS, strict=True):
+        pub.publish(MotionGoal(header=pub.header(now_ns, "chest"), goal_id=goal_id, limb=group, action="look",
+                               pose=Pose(position=Vector3(x=x, y=y, z=z))))  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:

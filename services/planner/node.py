@@ -1,5 +1,5 @@
 """One control tick of the planner, without the bus: percepts in, the task machine's transitions,
-the executor's commands out.
+the executor's commands out, and where to look (:mod:`services.planner.gaze`).
 
 :meth:`PlannerNode.tick` feeds the machine (in this order): the sim time (timeouts), the objects
 vision recognised (they get stimuli), the user's selections (``bci/intent``), the marker seen
@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from schemas.bci import Intent
 from services.planner.commands import BaseCommand
 from services.planner.executor import ArmGoal, Event, Executor
+from services.planner.gaze import GazeDirector, LookGoal
 from services.planner.percepts import Percepts
 from services.planner.task_machine import NEEDS_DETECTION, TaskMachine, Transition
 
@@ -34,6 +35,7 @@ class TickOutput:
     grasps: list[str] = field(default_factory=list)
     phase: str = ""
     detail: str = ""
+    look: LookGoal | None = None
 
 
 class PlannerNode:
@@ -55,6 +57,7 @@ class PlannerNode:
         self._started = False
         self._was_holding = False
         self._objects: tuple[str, ...] = ()
+        self.gaze = GazeDirector(machine.task)
 
     def tick(self, now_ns: int) -> TickOutput:
         now_s = now_ns * 1e-9
@@ -96,7 +99,8 @@ class PlannerNode:
         changed = any(t.changed for t in transitions) or any(t.detail.startswith("objects") for t in transitions)
         last = transitions[-1]
         final = self.machine.snapshot(detail=next((t.detail for t in reversed(transitions) if t.changed), last.detail))
-        return TickOutput(final, changed, out.velocity, out.arm_goals, out.grasps, out.phase, final.detail)
+        look = self.gaze.update(now_s, final.state, self.percepts)
+        return TickOutput(final, changed, out.velocity, out.arm_goals, out.grasps, out.phase, final.detail, look)
 
     def _start_actions(self, transitions: list[Transition], now_s: float) -> None:
         for t in list(transitions):
