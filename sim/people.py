@@ -212,14 +212,48 @@ def add_user(spec: mujoco.MjSpec, stance: Stance, look: PersonLook, marker_mater
     )
     plate.contype, plate.conaffinity = 0, 0
     user.add_site(name="hmd_marker", pos=front, quat=plate_quat, size=[0.01, 0, 0]).group = 5
-    # the movable right arm: a hinge at the shoulder about the user's lateral axis
+    # the movable right arm: a hinge at the shoulder and one at the elbow, both about the user's
+    # lateral axis (negative raises), in one body (see USER_ELBOW_JOINT)
     shoulder = SHOULDER * [1, -1, 1]
-    arm = user.add_body(name="user_right_arm", pos=shoulder)
+    arm = user.add_body(name=USER_ARM_BODY, pos=shoulder)
     arm.add_joint(name="user_shoulder", axis=[0.0, 1.0, 0.0], range=[-1.6, 0.1], damping=2.0)
-    add_arm_geoms(arm, "user_r", shoulder, look.shirt_material, origin=shoulder)
     elbow, wrist, _ = arm_points(shoulder)
+    arm.add_joint(name=USER_ELBOW_JOINT, pos=elbow - shoulder, axis=[0.0, 1.0, 0.0], range=[-1.3, 0.05], damping=2.0)
+    add_arm_geoms(arm, "user_r", shoulder, look.shirt_material, origin=shoulder)
     mid = (elbow + wrist) / 2 - shoulder + [0.0, 0.0, 0.038]
     arm.add_site(name="user_forearm", pos=mid, size=[0.01, 0, 0]).group = 5
+
+
+USER_ARM_BODY = "user_right_arm"
+"""The body of the user's movable right arm (upper arm, forearm and hand geoms)."""
+USER_ELBOW_JOINT = "user_elbow"
+"""The elbow hinge, so the forearm can be raised about the elbow resting on the armrest (the
+raise-arm experiment) and not only by swinging the whole arm forward at the shoulder. It sits in
+the same body as the shoulder hinge (the arm's geoms stay one body, which the forearm templates of
+``services.vision.forearm`` are recorded from), so raising the forearm about the elbow also tilts
+the upper-arm capsule back about the elbow: it passes into the torso without a contact (MuJoCo
+ignores parent-child contacts); the forearm, the part that is touched, seen and lifted, is right.
+With both hinges the forearm point a hand holds can follow any path in the user's sagittal plane."""
+
+
+def add_forearm_grips(spec: mujoco.MjSpec, hand_bodies: dict[str, str]) -> None:
+    """One inactive ``connect`` equality per robot hand and the user's arm
+    (``grip_{hand}_user_forearm``): :mod:`services.sim.grasp` activates it when a closing hand
+    presses the forearm, pinning the touched point to the hand (the arm's orientation stays free)."""
+    for hand, body in hand_bodies.items():
+        eq = spec.add_equality(
+            name=forearm_grip_name(hand),
+            type=mujoco.mjtEq.mjEQ_CONNECT,
+            objtype=mujoco.mjtObj.mjOBJ_BODY,
+            name1=body,
+            name2=USER_ARM_BODY,
+            active=False,
+        )
+        eq.solref = [0.02, 1.0]
+
+
+def forearm_grip_name(hand: str) -> str:
+    return f"grip_{hand}_user_forearm"
 
 
 def add_partner(spec: mujoco.MjSpec, name: str, stance: Stance, look: PersonLook) -> None:

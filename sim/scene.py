@@ -8,7 +8,9 @@ from pydantic import BaseModel, ConfigDict, Field
 from sim import layout as L
 from sim.distractors import add_distractor_cans
 from sim.icub import DEFAULT_ROBOT, load_icub_spec
+from sim.people import add_forearm_grips
 from sim.robot import (
+    HAND_BODIES,
     BaseMode,
     add_base,
     add_eyes,
@@ -79,6 +81,7 @@ def build_spec(cfg: SceneConfig) -> mujoco.MjSpec:
     if cfg.distractor_cans:
         add_distractor_cans(spec, cfg.texture_seed)
     add_grasp_welds(spec)
+    add_forearm_grips(spec, HAND_BODIES)
     assign_collision_classes(spec, cfg.base_mode)
     return spec
 

@@ -6,7 +6,7 @@ participant at every tick), recorded to MCAP:
     sim (planar base, the run's user seat and robot start) · camera · vision (marker, and
     whatever ``--detectors`` adds) · ui --planner · user --goal (ground truth: it stands in for a
     person) · eeg (the run's subject, typical preset) · ssvep · planner · walking --planar ·
-    limb --limb arm
+    limb --limb arm · limb --limb head · limb --limb eyes (look goals)
 
 The simulated user reaches the planner only through gaze → EEG → decoder → intent.
 
@@ -34,7 +34,10 @@ START_STANCES = {"drink": L.DESK_STANCE, "raise-arm": L.Stance(0.5, 1.0, 0.0)}
 """The drink starts at the desk (the can within reach); raise-arm in the room, clear of the desk
 (targeted navigation does not avoid obstacles, as in the paper: a start at (0.6, 0.2) walked the
 robot into the desk's corner), the user about 30° to its left."""
-PARTICIPANTS = ("camera", "vision", "ui", "user", "eeg", "ssvep", "planner", "walking", "arm")
+PARTICIPANTS = ("camera", "vision", "ui", "user", "eeg", "ssvep", "planner", "walking", "arm", "head", "eyes")
+LOOK_PERIOD_S = 0.02
+"""The head and eyes controllers hold ``look`` goals only here: 50 Hz of sim time is smooth enough
+for a second-order approach capped at 1 rad/s, and a quarter of the lockstep round-trips of 200 Hz."""
 
 
 @dataclass(frozen=True)
@@ -128,6 +131,8 @@ def run_spec(run: RunSeeds, opts: AssistOptions) -> RunSpec:
         "planner": service(*planner),
         "walking": service("surrogate", "walking", "--planar"),
         "arm": service("surrogate", "limb", "--limb", "arm", ready_timeout_s=180.0),
+        "head": service("surrogate", "limb", "--limb", "head", "--period-s", str(LOOK_PERIOD_S), ready_timeout_s=180.0),
+        "eyes": service("surrogate", "limb", "--limb", "eyes", "--period-s", str(LOOK_PERIOD_S), ready_timeout_s=180.0),
         "sim": sim,
     }
     name = f"{opts.experiment.replace('-', '_')}_seed{run.seed}"

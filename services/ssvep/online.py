@@ -1,7 +1,8 @@
 """The online decoder: chunks of raw EEG in, per-window scores and confident selections out.
 
 Pure logic behind ``surrogate ssvep`` (no bus): check each chunk, filter it causally, slide the
-window, decode every ``hop_s``, normalise against rest, and let :class:`DecisionRule` decide.
+window, decode every ``hop_s``, normalise against rest, and let :class:`DecisionRule` decide (with
+one stimulus alone on offer, after the checks of :mod:`services.ssvep.single_stimulus`).
 
 - Rest calibration: the first ``rest_calibration_s`` of decoded windows (the user is asked to rest;
   nothing is labelled) fit the per-class rest statistics (:mod:`services.ssvep.normalization`);
@@ -43,6 +44,7 @@ from services.ssvep.fbcca import FilterBankCCA
 from services.ssvep.filterbank import FilterBankDesign, StreamingFilterBank
 from services.ssvep.model_file import ModelFileError, load_model, model_method
 from services.ssvep.normalization import CombinedRest
+from services.ssvep.single_stimulus import SINGLE_STIMULUS_THRESHOLD_Z, offered_columns_z
 from services.ssvep.templates import PhaseLockedTemplates
 from services.ssvep.window import SlidingWindow
 
@@ -93,6 +95,9 @@ class OnlineDecoderConfig:
     settle_s: float = 0.25
     """Filtered samples discarded after a filter reset (the filters' transient)."""
     decision: DecisionConfig = field(default_factory=DecisionConfig)
+    single_stimulus_threshold_z: float = SINGLE_STIMULUS_THRESHOLD_Z
+    """With one stimulus on offer, the z it must reach, and lead every calibrated frequency not on
+    offer by the rule's margin (:mod:`services.ssvep.single_stimulus`)."""
     hybrid_tails_s: tuple[float, ...] = (2.0, 1.75, 1.5, 1.25, 1.0)
     """``etrca+fbcca``, ``tdca+fbcca``: the template decoder scores the newest this many seconds of each window (each a
     part of the combined z-score, with filter-bank CCA on the whole window); lengths above the
@@ -327,8 +332,9 @@ class OnlineDecoder:
         cols = self._columns
         normalized = None if z is None else z[cols]
         selected = None
-        if normalized is not None and cols:
-            selected = self.rule.update(normalized, end_time_s)
+        if z is not None and cols:  # one stimulus alone: idle references and a stricter threshold
+            seen = offered_columns_z(z, cols, self.cfg.single_stimulus_threshold_z, self.rule.cfg.margin_z)
+            selected = self.rule.update(seen, end_time_s)
         return WindowResult(
             end_time_s=end_time_s,
             set_id=self.set_id,
