@@ -47,6 +47,13 @@ CAN_XY = (0.95, -0.12)
 """The can stands on the desk, 10 cm from its near edge."""
 DESK_STANCE = Stance(0.70, 0.0, 0.0)
 """Where the robot stands to take the can with its right hand."""
+DRINK_START = Stance(DESK_STANCE.x - 0.05, 0.0, 0.0)
+"""Where the drink experiment starts: 5 cm behind the desk stance. The camera must see the can
+before it is offered: from the desk stance the can is 70° below the level (neck and eyes at their
+limits look down 75°), seen nearly from above, and the can detector (trained on views up to 55°
+above the can's equator) misses it in rendered views; from here it is about 60° down and detected.
+The right arm still reaches the can (position IK of the palm: the arm alone straight and at
++20° of heading; arm and torso at −20° from 3 cm further back)."""
 
 USER_SEAT = Stance(2.3, 1.9, -np.pi / 2)
 """The chair of the seated user; the user faces along ``yaw`` (towards the room centre)."""

@@ -218,7 +218,7 @@ def add_user(spec: mujoco.MjSpec, stance: Stance, look: PersonLook, marker_mater
     arm = user.add_body(name=USER_ARM_BODY, pos=shoulder)
     arm.add_joint(name="user_shoulder", axis=[0.0, 1.0, 0.0], range=[-1.6, 0.1], damping=2.0)
     elbow, wrist, _ = arm_points(shoulder)
-    arm.add_joint(name=USER_ELBOW_JOINT, pos=elbow - shoulder, axis=[0.0, 1.0, 0.0], range=[-1.3, 0.05], damping=2.0)
+    arm.add_joint(name=USER_ELBOW_JOINT, pos=elbow - shoulder, axis=[0.0, 1.0, 0.0], range=[-1.3, 0.0], damping=2.0)
     add_arm_geoms(arm, "user_r", shoulder, look.shirt_material, origin=shoulder)
     mid = (elbow + wrist) / 2 - shoulder + [0.0, 0.0, 0.038]
     arm.add_site(name="user_forearm", pos=mid, size=[0.01, 0, 0]).group = 5

@@ -30,8 +30,9 @@ from services.supervisor.stack import ServiceSpec
 from sim import layout as L
 
 TASK_OF_EXPERIMENT = {"drink": "drink", "raise-arm": "raise_arm"}
-START_STANCES = {"drink": L.DESK_STANCE, "raise-arm": L.Stance(0.5, 1.0, 0.0)}
-"""The drink starts at the desk (the can within reach); raise-arm in the room, clear of the desk
+START_STANCES = {"drink": L.DRINK_START, "raise-arm": L.Stance(0.5, 1.0, 0.0)}
+"""The drink starts at the desk (the can within reach and in the camera's view once the head looks
+down, ``sim.layout.DRINK_START``); raise-arm in the room, clear of the desk
 (targeted navigation does not avoid obstacles, as in the paper: a start at (0.6, 0.2) walked the
 robot into the desk's corner), the user about 30° to its left."""
 PARTICIPANTS = ("camera", "vision", "ui", "user", "eeg", "ssvep", "planner", "walking", "arm", "head", "eyes")

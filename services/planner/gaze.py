@@ -1,13 +1,13 @@
 """Where the planner points the head and the eyes in each state (``look`` goals).
 
-With the head at rest the camera looks level, so the can on the desk (65° below the axis from the
-desk stance) and the forearm from M* are out of view, and the planner offers only what vision has
+With the head at rest the camera looks level, so the can on the desk (about 60° below the axis
+from the drink's start, ``sim.layout.DRINK_START``) and the forearm from M* are out of view, and the planner offers only what vision has
 seen. Each state therefore names a point to look at, in the chest frame at rest (the limb
 controllers' goal frame, :mod:`services.limbs.look`):
 
 | state | looks at |
 |---|---|
-| ``object_manipulation``, ``grasping`` | the can from vision's memory, else the desk in front (:data:`DESK_SEARCH_IN_BASE_M`) |
+| ``object_manipulation``, ``grasping`` | the can from vision's memory, else a scan of the desk in front (:data:`DESK_SEARCH_IN_BASE_M`) |
 | ``directional_navigation``, ``halted`` | level ahead (:data:`LEVEL_IN_CHEST_M`): the marker is searched while the user steers |
 | ``body_parts``, ``targeted_navigation`` | the task's body part (the head for drink, the forearm for raise-arm) from memory |
 | ``giving`` | the user's head (the mouth is under the marker) |
@@ -29,9 +29,16 @@ import numpy as np
 
 from services.planner.percepts import Percepts, base_to_chest
 
-DESK_SEARCH_IN_BASE_M = np.array([0.27, -0.10, -0.03])
-"""The desk in front of the drink's start stance (base frame [m]: 0.27 m ahead, 10 cm right, at the
-can's mid-height, 9 cm above the desktop), where the can is searched for before vision has it."""
+DESK_SEARCH_IN_BASE_M = (
+    np.array([0.30, -0.10, -0.03]),
+    np.array([0.30, -0.22, -0.03]),
+    np.array([0.30, 0.02, -0.03]),
+)
+"""Where the can is searched for on the desk before vision has it (base frame [m]: 0.30 m ahead of
+the drink's start, centre, right and left, at a can's mid-height, 9 cm above the desktop), each
+looked at for ``search_dwell_s`` in turn. Rendered views from seeded-like starts (±5 cm, ±17°)
+detect the can from the first point in 5 of 6 starts."""
+SEARCH_DWELL_S = 2.0
 LEVEL_IN_CHEST_M = np.array([3.0, 0.0, 0.17])
 """Level ahead, at the eyes' height (chest frame [m]): the head's rest direction."""
 FOREARM_STATES = ("touching", "closing", "lifting", "holding", "lowering", "returning")
@@ -46,11 +53,15 @@ class LookGoal:
     looking_at: str
 
 
-def look_target(state: str, task: str, percepts: Percepts) -> tuple[str, np.ndarray] | None:
-    """What to look at in ``state`` and its point (3,) [m] in the chest frame (``None``: keep the last)."""
+def look_target(state: str, task: str, percepts: Percepts, now_s: float = 0.0) -> tuple[str, np.ndarray] | None:
+    """What to look at in ``state`` at ``now_s`` [s of sim time] and its point (3,) [m] in the chest
+    frame (``None``: keep the last)."""
     if state in ("object_manipulation", "grasping"):
         can = percepts.in_base_from_memory("can")
-        return ("can", base_to_chest(can)) if can is not None else ("desk", base_to_chest(DESK_SEARCH_IN_BASE_M))
+        if can is not None:
+            return "can", base_to_chest(can)
+        k = int(now_s // SEARCH_DWELL_S) % len(DESK_SEARCH_IN_BASE_M)
+        return f"desk {k}", base_to_chest(DESK_SEARCH_IN_BASE_M[k])
     if state in ("directional_navigation", "halted"):
         return "level", LEVEL_IN_CHEST_M.copy()
     if state in ("body_parts", "targeted_navigation"):
@@ -77,7 +88,7 @@ class GazeDirector:
         self._sent_s = -np.inf
 
     def update(self, now_s: float, state: str, percepts: Percepts) -> LookGoal | None:
-        found = look_target(state, self.task, percepts)
+        found = look_target(state, self.task, percepts, now_s)
         if found is None:
             return None
         name, point = found
