@@ -9,7 +9,7 @@ controllers' goal frame, :mod:`services.limbs.look`):
 |---|---|
 | ``object_manipulation``, ``grasping`` | the can from vision's memory, else a scan of the desk in front (:data:`DESK_SEARCH_IN_BASE_M`) |
 | ``directional_navigation``, ``halted`` | level ahead (:data:`LEVEL_IN_CHEST_M`): the marker is searched while the user steers |
-| ``body_parts``, ``targeted_navigation`` | the task's body part (the head for drink, the forearm for raise-arm) from memory |
+| ``body_parts``, ``targeted_navigation`` | the task's body part (the head for drink, the forearm for raise-arm, or 0.4 m below the head until vision has it) from memory |
 | ``giving`` | the user's head (the mouth is under the marker) |
 | ``touching`` … ``returning`` | the user's forearm |
 | ``done``, ``failed`` | nothing new (the last look is held) |
@@ -41,6 +41,9 @@ detect the can from the first point in 5 of 6 starts."""
 SEARCH_DWELL_S = 2.0
 LEVEL_IN_CHEST_M = np.array([3.0, 0.0, 0.17])
 """Level ahead, at the eyes' height (chest frame [m]): the head's rest direction."""
+FOREARM_BELOW_HEAD_M = 0.40
+"""Where to look for the forearm before vision has it: this far below the head (the seated user's
+forearm rests on the armrest 0.45 m below the head centre, beside the lap)."""
 FOREARM_STATES = ("touching", "closing", "lifting", "holding", "lowering", "returning")
 BODY_PART_OF_TASK = {"drink": "user_head", "raise_arm": "user_forearm"}
 
@@ -73,6 +76,10 @@ def look_target(state: str, task: str, percepts: Percepts, now_s: float = 0.0) -
     else:
         return None
     point = percepts.in_base_from_memory(part)
+    if point is None and part == "user_forearm":  # not seen yet: below the head, where it rests
+        head = percepts.in_base_from_memory("user_head")
+        if head is not None:
+            return "below the head", base_to_chest(head - np.array([0.0, 0.0, FOREARM_BELOW_HEAD_M]))
     return (part, base_to_chest(point)) if point is not None else None
 
 
