@@ -47,6 +47,7 @@ def build_parser(experiment: str) -> argparse.ArgumentParser:
     p.add_argument("--sim-timeout-s", type=float, default=240.0, help="a run not ended after this sim time fails")
     p.add_argument("--comfort-radius-m", type=float, help="R of Γ round the head (default: the iCub's)")
     p.add_argument("--desired-distance-m", type=float, help="M*'s distance from the body part (default: the iCub's)")
+    p.add_argument("--camera-rate-hz", type=float, default=7.5, help="head camera frames per s of sim time")
     p.add_argument("--rescore", help="score this run directory's recordings again instead of running")
     return p
 
@@ -139,7 +140,8 @@ def main(experiment: str, argv: list[str] | None = None) -> int:
     out = Path(args.out)
     opts = AssistOptions(experiment, out, decoder=args.decoder, detectors=args.detectors, slam=args.slam,
                          late_rate=args.late_rate, wrong_rate=args.wrong_rate, sim_timeout_s=args.sim_timeout_s,
-                         comfort_radius_m=args.comfort_radius_m, desired_distance_m=args.desired_distance_m)  # fmt: skip
+                         comfort_radius_m=args.comfort_radius_m, desired_distance_m=args.desired_distance_m,
+                         camera_rate_hz=args.camera_rate_hz)  # fmt: skip
     try:
         seeds = parse_seeds(args.seeds) if args.seeds else list(range(args.first_seed, args.first_seed + args.runs))
     except ValueError as exc:

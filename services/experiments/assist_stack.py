@@ -68,6 +68,10 @@ class AssistOptions:
     sim_timeout_s: float = 240.0
     """A run that has not ended (done or failed) after this much sim time fails with ``timeout``."""
     style: str = "minimum_jerk"
+    camera_rate_hz: float = 7.5
+    """Head camera frames per second of sim time (sim ``--camera-rate-hz`` and camera ``--rate-hz``):
+    half the default 15, since rendering and vision take most of a lockstep run's CPU and vision
+    keeps up with about 2 frames a second of wall time anyway."""
     comfort_radius_m: float | None = None
     desired_distance_m: float | None = None
 
@@ -94,6 +98,7 @@ def run_spec(run: RunSeeds, opts: AssistOptions) -> RunSpec:
     sim = service("surrogate", "sim", "--lockstep", "--lockstep-wait-for", ",".join(PARTICIPANTS), "--rtf", "0",
                   "--base-mode", "planar", "--robot-x", str(s.x), "--robot-y", str(s.y), "--robot-yaw", str(s.yaw),
                   "--user-x", str(u.x), "--user-y", str(u.y), "--user-yaw", str(u.yaw),
+                  "--camera-rate-hz", str(opts.camera_rate_hz),
                   "--lockstep-timeout-s", "60", depends_on=("router", "recorder", *PARTICIPANTS))  # fmt: skip
     planner = ["surrogate", "planner", "--task", TASK_OF_EXPERIMENT[opts.experiment]]
     if opts.comfort_radius_m is not None:
@@ -102,7 +107,7 @@ def run_spec(run: RunSeeds, opts: AssistOptions) -> RunSpec:
         planner += ["--desired-distance-m", str(opts.desired_distance_m)]
     seed = str(run.seed)
     services: dict[str, ServiceSpec] = {
-        "camera": service("surrogate", "camera", "--noise-seed", seed),
+        "camera": service("surrogate", "camera", "--noise-seed", seed, "--rate-hz", str(opts.camera_rate_hz)),
         "vision": service("surrogate", "vision", "--detectors", opts.detectors, *([] if opts.slam else ["--no-slam"])),
         "ui": service("surrogate", "ui", "--planner", "--view-rate-hz", "5"),
         "user": service(
