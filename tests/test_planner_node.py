@@ -189,3 +189,37 @@ def test_an_m_star_inside_gamma_on_the_estimates_is_moved_out_and_the_planner_go
     assert out.transition.state == "targeted_navigation" and out.velocity != STOP
     navigator = n.executor._navigator
     assert navigator is not None and navigator.params.desired_distance_m >= 0.35 + 0.06
+
+
+def _approach(n: PlannerNode, jitter_m: float, seconds: float) -> list[str]:
+    """Targeted navigation to the forearm with its map estimate jittering by ``jitter_m`` each tick
+    (a re-detection); the planner's states, tick by tick."""
+    rng = np.random.default_rng(3)
+    n.tick(0)
+    n.percepts.objects["user_head"] = head_matrix(USER)
+    n.machine.state = "body_parts"
+    n.intents.append(intent("user_forearm", "body_part"))
+    gate, pose, states = StepGate(), Pose2D(0.5, -0.5, 0.0), []
+    for k in range(1, round(seconds / 0.1)):
+        now_s = k * 0.1
+        dx, dy = rng.uniform(-jitter_m, jitter_m, 2)
+        n.percepts.objects["user_forearm"] = head_matrix(Pose2D(FOREARM.x + dx, FOREARM.y + dy, FOREARM.theta), 0.7)
+        n.percepts.robot = pose
+        out = n.tick(round(now_s * 1e9))
+        states.append(out.transition.state)
+        if out.velocity is not None:
+            gate.request(out.velocity, now_s)
+        pose = advance(pose, gate.current(now_s), 0.1)
+        if out.transition.state != "targeted_navigation" and "targeted_navigation" in states:
+            break
+    return states
+
+
+def test_a_target_estimate_that_jitters_near_m_star_is_frozen_and_the_robot_arrives() -> None:
+    """The forearm's estimate jumping by up to 5 cm a tick: with the target frozen within 15 cm of
+    M* the robot arrives (34 s of sim time), without it it pivots to and fro for 300 s (with 3 cm
+    jumps it arrives after 104 s instead of 34 s)."""
+    frozen, unfrozen = node(), node()
+    unfrozen.executor.freeze_within_m = 0.0
+    assert _approach(frozen, 0.05, 300.0)[-1] == "touching"
+    assert _approach(unfrozen, 0.05, 300.0)[-1] == "targeted_navigation"  # 300 s: still pivoting

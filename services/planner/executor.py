@@ -6,7 +6,10 @@ One behaviour runs at a time (a new action replaces it):
 - ``navigate_directional``: the fixed command of eq. (3), requested every control tick (the walking
   controller applies it at the end of the step);
 - ``navigate_targeted``: :class:`~services.planner.targeted.TargetedNavigator` on the robot's pose and
-  the target's map pose (vision's memory: the target need not stay in view); once arrived it asks
+  the target's map pose (vision's memory: the target need not stay in view), frozen once M* is
+  within ``freeze_within_m`` (beyond the paper: vision's estimate of the forearm moves by about a
+  centimetre between detections, which 5 cm from M* swings α by 10° and more; raise-arm seed 0
+  pivoted 27 s there and never arrived); once arrived it asks
   for ``stop`` and reports ``navigation_done`` when that stop is in force (one walking step later);
 - the arm actions (``grasp``, ``give``, ``touch``, ``lift``, ``lower``, ``return``): a sequence of
   wrist waypoints (:mod:`services.planner.arm_sequences`) sent one by one as minimum-jerk goals to
@@ -103,6 +106,10 @@ class Executor:
         self.action: Action = Action("none")
         self._command: BaseCommand = STOP
         self._navigator: TargetedNavigator | None = None
+        self._frozen: tuple[Pose2D, Pose2D | None] | None = None
+        self.freeze_within_m = 0.15
+        """Beyond the paper: once M* is this near, the target's (and Γ's centre's) pose is frozen
+        (see :meth:`_navigate`)."""
         self._arrived_s: float | None = None
         self._arm: _Arm | None = None
         self._goal_counter = 0
@@ -116,7 +123,7 @@ class Executor:
         if kind == "none":
             return []
         self.action = action
-        self._navigator, self._arrived_s = None, None
+        self._navigator, self._arrived_s, self._frozen = None, None, None
         if kind == "navigate_directional":
             self._command, self._arm = directional_command(action.direction or "stop"), self._arm  # type: ignore[arg-type]
             return []
@@ -184,6 +191,8 @@ class Executor:
             self._navigator = None
             return
         centre = percepts.target(COMFORT_CENTRE) if self._navigator.body_part else None
+        if self._frozen is not None:  # near M*: a re-detection's centimetre must not move it
+            target, centre = self._frozen
         try:
             step = self._navigator.step(percepts.robot, target, centre)
         except ValueError as exc:  # M* inside Γ on these estimates: move M* out along its side, once
@@ -199,6 +208,8 @@ class Executor:
             self._navigator = TargetedNavigator(cleared, body_part=True)
             step = self._navigator.step(percepts.robot, target, centre)
         out.navigation, out.phase = step, step.phase
+        if self._frozen is None and step.delta < self.freeze_within_m:
+            self._frozen = (target, centre)
         if not step.done:
             out.velocity = step.command
             return
