@@ -6,7 +6,7 @@ participant at every tick), recorded to MCAP:
     sim (planar base, the run's user seat and robot start) · camera · vision (marker, and
     whatever ``--detectors`` adds) · ui --planner · user --goal (ground truth: it stands in for a
     person) · eeg (the run's subject, typical preset) · ssvep · planner · walking --planar ·
-    limb --limb arm
+    limb --limb arm · limb --limb head · limb --limb eyes (look goals)
 
 The simulated user reaches the planner only through gaze → EEG → decoder → intent.
 
@@ -30,11 +30,15 @@ from services.supervisor.stack import ServiceSpec
 from sim import layout as L
 
 TASK_OF_EXPERIMENT = {"drink": "drink", "raise-arm": "raise_arm"}
-START_STANCES = {"drink": L.DESK_STANCE, "raise-arm": L.Stance(0.5, 1.0, 0.0)}
-"""The drink starts at the desk (the can within reach); raise-arm in the room, clear of the desk
+START_STANCES = {"drink": L.DRINK_START, "raise-arm": L.Stance(0.5, 1.0, 0.0)}
+"""The drink starts at the desk (the can within reach and in the camera's view once the head looks
+down, ``sim.layout.DRINK_START``); raise-arm in the room, clear of the desk
 (targeted navigation does not avoid obstacles, as in the paper: a start at (0.6, 0.2) walked the
 robot into the desk's corner), the user about 30° to its left."""
-PARTICIPANTS = ("camera", "vision", "ui", "user", "eeg", "ssvep", "planner", "walking", "arm")
+PARTICIPANTS = ("camera", "vision", "ui", "user", "eeg", "ssvep", "planner", "walking", "arm", "head", "eyes")
+LOOK_PERIOD_S = 0.02
+"""The head and eyes controllers hold ``look`` goals only here: 50 Hz of sim time is smooth enough
+for a second-order approach capped at 1 rad/s, and a quarter of the lockstep round-trips of 200 Hz."""
 
 
 @dataclass(frozen=True)
@@ -64,6 +68,10 @@ class AssistOptions:
     sim_timeout_s: float = 240.0
     """A run that has not ended (done or failed) after this much sim time fails with ``timeout``."""
     style: str = "minimum_jerk"
+    camera_rate_hz: float = 7.5
+    """Head camera frames per second of sim time (sim ``--camera-rate-hz`` and camera ``--rate-hz``):
+    half the default 15, since rendering and vision take most of a lockstep run's CPU and vision
+    keeps up with about 2 frames a second of wall time anyway."""
     comfort_radius_m: float | None = None
     desired_distance_m: float | None = None
 
@@ -90,6 +98,7 @@ def run_spec(run: RunSeeds, opts: AssistOptions) -> RunSpec:
     sim = service("surrogate", "sim", "--lockstep", "--lockstep-wait-for", ",".join(PARTICIPANTS), "--rtf", "0",
                   "--base-mode", "planar", "--robot-x", str(s.x), "--robot-y", str(s.y), "--robot-yaw", str(s.yaw),
                   "--user-x", str(u.x), "--user-y", str(u.y), "--user-yaw", str(u.yaw),
+                  "--camera-rate-hz", str(opts.camera_rate_hz),
                   "--lockstep-timeout-s", "60", depends_on=("router", "recorder", *PARTICIPANTS))  # fmt: skip
     planner = ["surrogate", "planner", "--task", TASK_OF_EXPERIMENT[opts.experiment]]
     if opts.comfort_radius_m is not None:
@@ -98,7 +107,7 @@ def run_spec(run: RunSeeds, opts: AssistOptions) -> RunSpec:
         planner += ["--desired-distance-m", str(opts.desired_distance_m)]
     seed = str(run.seed)
     services: dict[str, ServiceSpec] = {
-        "camera": service("surrogate", "camera", "--noise-seed", seed),
+        "camera": service("surrogate", "camera", "--noise-seed", seed, "--rate-hz", str(opts.camera_rate_hz)),
         "vision": service("surrogate", "vision", "--detectors", opts.detectors, *([] if opts.slam else ["--no-slam"])),
         "ui": service("surrogate", "ui", "--planner", "--view-rate-hz", "5"),
         "user": service(
@@ -128,6 +137,8 @@ def run_spec(run: RunSeeds, opts: AssistOptions) -> RunSpec:
         "planner": service(*planner),
         "walking": service("surrogate", "walking", "--planar"),
         "arm": service("surrogate", "limb", "--limb", "arm", ready_timeout_s=180.0),
+        "head": service("surrogate", "limb", "--limb", "head", "--period-s", str(LOOK_PERIOD_S), ready_timeout_s=180.0),
+        "eyes": service("surrogate", "limb", "--limb", "eyes", "--period-s", str(LOOK_PERIOD_S), ready_timeout_s=180.0),
         "sim": sim,
     }
     name = f"{opts.experiment.replace('-', '_')}_seed{run.seed}"
