@@ -71,13 +71,19 @@ class ServoGains:
 
 def servo_gains(joint: str) -> ServoGains:
     """Gains of one joint. Chosen so the iCub stands on a free base for 10 s (tilt ≤ 0.2°) and a
-    0.3 rad step settles to 1° within 0.5 s on every group (``tests/test_sim_physics.py``)."""
+    0.3 rad step settles to 1° within 0.5 s on every group (``tests/test_sim_physics.py``).
+
+    Neck and torso are stiff position servos, as the iCub's geared, position-controlled joints
+    are: neck about 20 Hz (kp 1000, inertia 0.03-0.06 kg·m², over-damped), torso about 15-20 Hz
+    (kp 8000, 0.5-0.85 kg·m², damping ratio 0.9-1.2). The first gains (neck kp 40, about 4.5 Hz;
+    torso kp 400) let the head lose 40 % of a human head movement's jerk and the arm's swing add
+    60 % to the torso's (docs/motion.md, *Table I*)."""
     if joint.startswith("eyes_"):
         return ServoGains(kp=2.0, kv=0.04, force_limit=1.0, armature=1e-3)
     if joint.startswith("neck_"):
-        return ServoGains(kp=40.0, kv=2.0, force_limit=10.0, armature=0.02)
+        return ServoGains(kp=1000.0, kv=30.0, force_limit=10.0, armature=0.02)
     if joint.startswith("torso_"):
-        return ServoGains(kp=400.0, kv=20.0, force_limit=60.0, armature=0.1)
+        return ServoGains(kp=8000.0, kv=150.0, force_limit=60.0, armature=0.1)
     if joint.endswith(("_hip_pitch", "_hip_roll", "_hip_yaw", "_knee", "_ankle_pitch", "_ankle_roll")):
         return ServoGains(kp=600.0, kv=15.0, force_limit=80.0, armature=0.1)
     if "wrist" in joint:

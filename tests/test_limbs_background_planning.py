@@ -1,6 +1,6 @@
 """Plans computed off the tick (``LimbController(background=True)``, what the service runs): the
 tick holds or keeps sampling meanwhile, the goal is accepted or refused exactly at its due tick
-(``min(start, arrival + allowance)``, independent of the thread's speed), and the plan taken up is
+(``min(start, max(start − 1 s, arrival + allowance))``, independent of the worker process's speed), and the plan taken up is
 the one the in-tick mode computes."""
 
 from __future__ import annotations
@@ -93,3 +93,30 @@ def test_a_newer_goal_supersedes_a_pending_one_and_lost_states_fail_it() -> None
         assert ctrl.pending is None and ctrl.active is None
     finally:
         ctrl.close()
+
+
+def test_the_take_up_tick_depends_on_the_start_only_when_the_goal_arrives_early_enough() -> None:
+    """Two arrivals of one goal (start 1.5 s) 0.2 s apart: the same take-up tick (start − 1 s) and the
+    same commands, so a lockstep run does not depend on when the sender's loop sent the goal."""
+    runs = []
+    for arrival_tick in (10, 50):  # 0.05 s and 0.25 s: both at least the allowance before start − 1 s
+        ctrl = LimbController("torso", planner(), background=True)
+        try:
+            ctrl.step(0, _measured(), 0)
+            _run(ctrl, range(1, arrival_tick))
+            assert ctrl.on_goal(_goal("torso", "g1", 1500 * MS), arrival_tick * TICK) == []
+            commands, statuses = _run(ctrl, range(arrival_tick, 400))
+            accepted = [t for t, u in statuses if u.state == "accepted"]
+            assert accepted == [500 * MS], statuses[:2]
+            runs.append(np.array(commands[400 - arrival_tick - 300 :]))
+        finally:
+            ctrl.close()
+    np.testing.assert_array_equal(runs[0], runs[1])
+    late = LimbController("torso", planner(), background=True)
+    try:  # arriving 0.9 s before the start: taken up after the allowance, not at start − 1 s
+        late.step(0, _measured(), 0)
+        late.on_goal(_goal("torso", "g2", 1500 * MS), 600 * MS)
+        _, statuses = _run(late, range(120, 200))
+        assert [t for t, u in statuses if u.state == "accepted"] == [850 * MS]
+    finally:
+        late.close()

@@ -47,7 +47,7 @@ def test_lead_of_a_resting_reference_is_the_reference() -> None:
 
 
 def test_time_constants_are_the_servos_kv_over_kp() -> None:
-    np.testing.assert_allclose(servo_time_constants_s(("neck_yaw", "torso_pitch", "eyes_tilt")), [0.05, 0.05, 0.02])
+    np.testing.assert_allclose(servo_time_constants_s(("neck_yaw", "torso_pitch", "eyes_tilt")), [0.03, 0.01875, 0.02])
 
 
 def test_lead_refuses_bad_shapes() -> None:

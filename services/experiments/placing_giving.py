@@ -39,6 +39,7 @@ from services.experiments.placing_giving_scores import (
     verdicts,
     wrist_path,
 )
+from services.limbs.controller import PLAN_ALLOWANCE_S, TAKE_UP_LEAD_S
 from services.limbs.kinematics import RobotKinematics
 from services.limbs.main import GROUP_OF_LIMB
 from services.limbs.plans import MotionPlanner
@@ -130,6 +131,9 @@ def run(args: argparse.Namespace, model_path: Path, plan: list[Scheduled]) -> Pa
                 continue
             if now > start - 0.1:
                 raise RunFailed(f"sim time {now:.2f} s ran past goal {gid}'s send time (start {start:.2f} s)")
+            if now > start - TAKE_UP_LEAD_S - PLAN_ALLOWANCE_S:
+                print(f"  warning: goal {gid} sent at {now:.2f} s, too late for its take-up at "
+                      f"{start - TAKE_UP_LEAD_S:.2f} s: this run is not reproducible", flush=True)  # fmt: skip
             for name, group in GROUP_OF_LIMB.items():
                 pub = publishers[name]
                 pub.publish(MotionGoal(header=pub.header(round(now * 1e9), "chest"), goal_id=gid, limb=group,  # type: ignore[arg-type]

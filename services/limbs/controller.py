@@ -27,7 +27,7 @@ commands then pass a looser safety clamp. The eyes are computed each tick from t
 
 from __future__ import annotations
 
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,6 +36,7 @@ from schemas.planner import MotionGoal
 from services.limbs.eye_commands import eyes_led, eyes_towards
 from services.limbs.goal_preparation import REACH_TOLERANCE_M, PreparedGoal, prepare_goal
 from services.limbs.goals import CheckedGoal, GoalRefused, check_goal
+from services.limbs.plan_process import LimbPlanning, PlanProcess
 from services.limbs.plans import ActionPlan, MotionPlanner
 from services.limbs.preroll import settled_lead_in
 from services.limbs.rate_limits import (
@@ -53,6 +54,15 @@ LIMBS = ("eyes", "head", "torso", "right_arm")
 PLAN_ALLOWANCE_S = 0.25
 """Sim time a background plan is given before the tick that takes it up [s] (the arm's plan takes
 about 0.1 s of wall time on a quiet core)."""
+TAKE_UP_LEAD_S = 1.0
+"""A goal is taken up this long before its start when it arrives early enough [s]: the take-up
+tick (and with it the lead-in) is then fixed by the goal's start alone, not by when it arrived."""
+
+
+def take_up_ns(start_ns: int, arrival_ns: int, allowance_ns: int, lead_ns: int) -> int:
+    """The tick a goal is taken up at: ``start − lead`` when that leaves the plan its allowance
+    after the arrival (independent of the arrival), else ``arrival + allowance``, never after the start."""
+    return min(start_ns, max(start_ns - lead_ns, arrival_ns + allowance_ns))
 
 
 @dataclass(frozen=True)
@@ -98,6 +108,7 @@ class LimbController:
         state_timeout_s: float = 0.05,
         background: bool = False,
         plan_allowance_s: float = PLAN_ALLOWANCE_S,
+        take_up_lead_s: float = TAKE_UP_LEAD_S,
     ) -> None:
         if limb not in LIMBS:
             raise ValueError(f"limb {limb!r} is not one of {list(LIMBS)}")
@@ -127,9 +138,11 @@ class LimbController:
         self._coast: np.ndarray | None = None  # (m, k) [rad]: the ended goal's lead-out commands
         self._coast_from_ns = 0
         self.plan_allowance_ns = round(plan_allowance_s * 1e9)
+        self.take_up_lead_ns = round(take_up_lead_s * 1e9)
         self.plans_late = 0
         """Plans not ready at their due tick (the tick waited for them)."""
-        self._worker = ThreadPoolExecutor(1, thread_name_prefix=f"plan-{limb}") if background else None
+        self._worker = PlanProcess(self._planning()) if background else None
+        """The background mode's plans: a child process, so they never hold the tick's GIL."""
         self.holding_since_ns: int | None = None
         self.last_goal_id = ""
         self._pending: list[StatusUpdate] = []
@@ -161,14 +174,21 @@ class LimbController:
                     f"superseded by goal {goal.goal_id!r} before it started",
                 )
             )
-        due = min(checked.start_ns, now_ns + self.plan_allowance_ns)
-        self.pending = _Pending(checked, self._worker.submit(self._prepare, checked), due)
+        due = take_up_ns(checked.start_ns, now_ns, self.plan_allowance_ns, self.take_up_lead_ns)
+        self.pending = _Pending(checked, self._worker.submit(checked), due)
         return out
 
     def close(self) -> None:
-        """Stop the planning thread (a plan under way is abandoned)."""
+        """Stop the planning process (a plan under way is abandoned)."""
         if self._worker is not None:
-            self._worker.shutdown(wait=False, cancel_futures=True)
+            self._worker.close()
+
+    def _planning(self) -> LimbPlanning:
+        p = self.planner
+        return LimbPlanning(
+            p.human_model, p.conditioned, self.limb, self.limits, p.period_s, self.period_s, self.delay_s,
+            self.time_constants_s, self.inertia_terms_s2,
+        )  # fmt: skip
 
     def _refused(self, goal_id: str, exc: GoalRefused) -> StatusUpdate:
         running = f"; goal {self.active.goal.goal_id!r} continues" if self.active is not None else "; holding posture"

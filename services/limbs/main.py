@@ -7,9 +7,9 @@ demonstrations per action with ``--seed``, deterministic), builds the iCub's kin
 tick (``ticks(bus, 0.005, stop, participant=limb)``) reads the newest ``sim/joint_states`` and the
 goals on ``motion/goal/{limb}``, steps :class:`~services.limbs.controller.LimbController`, and
 publishes ``cmd/joints/{group}`` and ``motion/status/{limb}``. A goal's plan is computed in a
-thread of its own while the ticks go on, and taken up at a tick fixed in sim time
-(``LimbController(background=True)``); the GIL's switch interval is cut to 0.5 ms so that thread
-delays a tick by at most that much.
+child process while the ticks go on (:mod:`services.limbs.plan_process`), and taken up at a tick
+fixed in sim time (``LimbController(background=True)``); the GIL's switch interval is cut to
+0.5 ms so that the bus's threads delay a tick by at most that much.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from services.ticks import ticks
 log = logging.getLogger("surrogate.limb")
 
 GIL_SWITCH_INTERVAL_S = 0.0005
-"""How long the planning thread may hold the GIL while the tick waits for it [s] (Python's default: 5 ms)."""
+"""How long another thread (the bus's deliveries) may hold the GIL while the tick waits for it [s] (Python's default: 5 ms)."""
 
 GROUP_OF_LIMB = {"eyes": "eyes", "head": "head", "torso": "torso", "arm": "right_arm"}
 """Service (and lockstep participant) name → the limb group it commands and reports on."""

@@ -42,14 +42,16 @@ STYLES = ("human_like", "minimum_jerk")
 ARM_SMOOTHING_HZ = 10.0
 """Cut-off of the zero-phase low-pass on the arm's joint path after the IK [Hz]: where the wrist
 path leaves the reach the per-sample solutions chatter between branches; on reachable paths it
-moves the planned wrist by at most 0.9 mm (6 Hz cost 1.5 mm)."""
+moves the planned wrist by at most 0.7 mm (the mapped human paths; 6 Hz cost 1.5 mm)."""
 
 
 def smooth_joint_path(q_rad: np.ndarray, period_s: float, cutoff_hz: float = ARM_SMOOTHING_HZ) -> np.ndarray:
     """A joint path (n, k) [rad] sampled every ``period_s`` [s] through a zero-phase 4th-order
-    Butterworth low-pass at ``cutoff_hz`` [Hz] (ends padded by reflection)."""
+    Butterworth low-pass at ``cutoff_hz`` [Hz], the ends padded by odd reflection (about the end
+    value: it keeps the end points and slopes, where even reflection, a flat extension, moved the
+    first sample's wrist by 0.8-1.3 mm on five of the six mapped human paths)."""
     sos = butter(2, cutoff_hz, fs=1.0 / period_s, output="sos")
-    return np.asarray(sosfiltfilt(sos, q_rad, axis=0, padtype="even"))
+    return np.asarray(sosfiltfilt(sos, q_rad, axis=0, padtype="odd"))
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,8 @@
 Each simulated joint is a position servo ``τ = kp (q* − q) − kv q̇`` (:func:`sim.joints.servo_gains`,
 gravity fed forward by the sim) on a link of inertia ``I`` (armature plus the reflected link
 inertia, the diagonal of MuJoCo's mass matrix at home): ``I q̈ + kv q̇ + kp q = kp q*``. To first
-order it is a lag ``T q̇ + q = q*`` with ``T = kv / kp`` (neck and torso 0.05 s, shoulder and
-elbow 0.04 s, wrist 0.02 s, eyes 0.02 s); the inertia adds ``(I / kp) q̈`` (0.5-2 ms², which
+order it is a lag ``T q̇ + q = q*`` with ``T = kv / kp`` (neck 0.03 s, torso 0.019 s, shoulder and
+elbow 0.04 s, wrist 0.02 s, eyes 0.02 s); the inertia adds ``(I / kp) q̈`` (0.06-2 ms², which
 matters for the eyes' saccades and the head's gaze shifts). A command sent at tick ``k``
 is applied from the next sim step on and held for a tick (``delay_s``: one tick, 5 ms, measured best of 0, 2.5 and 5 ms on the head, torso and arm in the closed loop). Inverting both::
 
