@@ -5,9 +5,13 @@ planar base at ``ACTOR_STANCE`` and ``surrogate limb --limb eyes|head|torso|arm`
 with a human-like goal every 3.5 s of sim time (the six actions in turn) sent by this process.
 From the recording:
 
+Goals and counting start once all four limbs have sent a command (they declare themselves up
+before their planners are ready); ticks count from a second after that.
+
 - ``deadline_miss_rate``: the fraction of the sim's 200 Hz ticks (``sim/clock``) for which a limb
   sent no command answering that tick's joint states (all four limbs pooled); ``planning_misses``
-  counts those within 1 s after a goal arrived (while its plan is computed in the planning thread),
+  counts those within 1 s after a goal arrived (while its plan is computed in the limb's planning
+  process),
   ``misses_answered_with_the_previous_state`` those where a command went out on the tick but
   answered the joint states of the tick before;
 - ``period_jitter_us_p99``: p99 of ``|gap − 5 ms|`` between consecutive commands of one limb as
@@ -17,7 +21,8 @@ In this process, on the same plans:
 
 - ``ik_ms_p99``: CPU time (this thread's, ``time.thread_time``) of one damped-least-squares step
   of the arm per path sample [ms] (warm-started from the previous sample's solution and limited
-  to ``iterations_per_sample`` iterations, as the planner's ``track`` does it), over the six
+  to ``iterations_per_sample`` iterations, plus ``retry_iterations`` where the error is still
+  above ``retry_above_m``, as the planner's ``track`` does it), over the six
   actions' mapped human wrist paths; ``ik_wall_ms_p99`` the same in wall time, which on the
   shared machine includes the time the process was not scheduled (0.1 ms steps taking 10-20 ms
   every 20 or so samples);
@@ -34,6 +39,7 @@ import json
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -70,7 +76,10 @@ def ik_figures(model: HumanMotionModel) -> dict[str, object]:
         for i, point in enumerate(path[1:], start=1):
             planner.kinematics.data.qpos[adr] = plan.joints_rad["torso"][i]
             started, cpu = time.perf_counter(), time.thread_time()
-            q = ik.solve(point, q, rest, ik.iterations_per_sample).q_rad
+            result = ik.solve(point, q, rest, ik.iterations_per_sample)
+            if result.error_m > ik.retry_above_m:  # as track() does near a joint limit
+                result = ik.solve(point, result.q_rad, rest, ik.retry_iterations)
+            q = result.q_rad
             times.append(1e3 * (time.thread_time() - cpu))
             walls.append(1e3 * (time.perf_counter() - started))
     planner.kinematics.reset()
@@ -92,33 +101,44 @@ def loop_figures(model_path: Path, seconds: float, out_dir: Path) -> dict[str, o
     spec = RunSpec(name="limb_loop", services={**limbs, "sim": sim}, out_dir=out_dir, lockstep=False)
     spec.wall_timeout_s = 120 + 3 * seconds
     sent: list[float] = []
+    commanding: set[str] = set()
+    subscriptions: list[Any] = []
+    origin: list[float] = []  # sim time [s] at which all four limbs had sent a command
 
     def done(ctx: RunContext) -> bool:
         now = ctx.clock.now_s()
+        if not origin:  # the limbs say they are up before their planners are: wait for their ticks
+            if not subscriptions:
+                subscriptions.append(ctx.bus.subscribe("cmd/joints/{group}"))
+            commanding.update(str(item.message.group) for item in subscriptions[0].drain())
+            if commanding >= set(GROUP_OF_LIMB.values()):
+                origin.append(now)
+            return False
         k = len(sent)
-        start = 2.0 + 3.5 * k
-        if now >= start - 1.0 and start + 2.0 < seconds:
+        start = origin[0] + 2.0 + 3.5 * k
+        if now >= start - 1.0 and start + 2.0 < origin[0] + seconds:
             action = ALL_ACTIONS[k % len(ALL_ACTIONS)]
             for group in GROUP_OF_LIMB.values():
                 pub = ctx.bus.publisher("motion/goal/{limb}", group)
                 pub.publish(MotionGoal(header=pub.header(round(now * 1e9)), goal_id=f"g{k}", limb=group,  # type: ignore[arg-type]
                                        action=action.kind, side=action.side, style="human_like",
                                        start_time_ns=round(start * 1e9)))  # fmt: skip
-            sent.append(now)
-        return now >= seconds
+            sent.append(start)
+        return now >= origin[0] + seconds
 
     outcome = run_stack(spec, done)
     clock_stamps: list[int] = []
     answered: dict[str, set[int]] = {g: set() for g in GROUP_OF_LIMB.values()}
-    arrivals: dict[str, list[int]] = {g: [] for g in GROUP_OF_LIMB.values()}
+    arrivals: dict[str, list[tuple[int, int]]] = {g: [] for g in GROUP_OF_LIMB.values()}
     for r in read_recording(outcome.recording, types=(Clock, JointCommand)):
         if isinstance(r.message, Clock):
             clock_stamps.append(r.message.header.stamp_ns)
         elif isinstance(r.message, JointCommand):
             answered[r.message.group].add(r.message.header.stamp_ns)
-            arrivals[r.message.group].append(r.log_time_ns)
-    ticks = [t for t in clock_stamps if 1e9 <= t <= clock_stamps[-1] - 1e8]  # after start-up, before the end
-    goal_windows = [(2.0 + 3.5 * k - 1.0, 2.0 + 3.5 * k) for k in range(len(sent))]
+            arrivals[r.message.group].append((r.message.header.stamp_ns, r.log_time_ns))
+    first = (origin[0] + 1.0) * 1e9  # a second after every limb commanded, before the end
+    ticks = [t for t in clock_stamps if first <= t <= clock_stamps[-1] - 1e8]
+    goal_windows = [(start - 1.0, start) for start in sent]
     misses = planning = stale = 0
     for stamps in answered.values():
         for t in ticks:
@@ -127,7 +147,8 @@ def loop_figures(model_path: Path, seconds: float, out_dir: Path) -> dict[str, o
                 planning += any(a <= t * 1e-9 <= b for a, b in goal_windows)
                 stale += (t - 5_000_000) in stamps
     # a tick answered with the previous tick's state (the clock overtook the joint states) counts as a miss
-    gaps = np.concatenate([np.abs(np.diff(np.sort(a)) - 5_000_000) / 1e3 for a in arrivals.values() if len(a) > 2])
+    logged = [np.sort([log for stamp, log in a if stamp >= first]) for a in arrivals.values()]
+    gaps = np.concatenate([np.abs(np.diff(a) - 5_000_000) / 1e3 for a in logged if len(a) > 2])
     return {
         "ticks": len(ticks) * len(answered),
         "deadline_misses": misses,

@@ -51,11 +51,12 @@ def test_ik_converges_on_reachable_targets() -> None:
 
 
 def test_ik_tracks_the_mapped_human_paths_within_a_millimetre() -> None:
-    """Where the goal is within the arm's reach (the right-hand actions), the per-sample IK of the
-    human-like plan follows the mapped wrist path to 1 mm; the baseline's chain (with the torso)
-    follows its straight path to 1 mm on all six."""
+    """Where the mapped path is within the arm's reach (all but place left, whose path passes
+    5-7.5 mm beyond it with the human model's torso), the per-sample IK of the human-like plan
+    follows the mapped wrist path to 1 mm, its first sample included; the baseline's chain (with
+    the torso) follows its straight path to 1 mm on all six."""
     p = planner()
-    for key in ("place_right", "give_centre", "give_right"):
+    for key in ("place_centre", "place_right", "give_left", "give_centre", "give_right"):
         plan = p.plan(Action.from_key(key), "human_like")
         assert plan.ik_error_m.max() < 1e-3, f"{key}: {1e3 * plan.ik_error_m.max():.2f} mm"
     for key in ("place_left", "place_centre", "place_right", "give_left", "give_centre", "give_right"):

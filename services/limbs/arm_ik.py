@@ -59,7 +59,10 @@ class WristIk:
     Parameters: ``damping_m`` (λ), ``rest_gain`` (k_rest, per iteration), ``tolerance_m`` (stop below
     this error), ``max_iterations`` per solve, ``max_step_rad`` (the most a joint moves from one
     sample of a tracked path to the next: 0.02 rad per 5 ms is 4 rad/s; where the path leaves the
-    reach the solution would otherwise jump between branches).
+    reach the solution would otherwise jump between branches), and, in :meth:`track`,
+    ``retry_iterations`` more iterations on a sample whose error is still above ``retry_above_m``
+    after ``iterations_per_sample`` (near a joint limit three were not enough: give left's mapped
+    path was followed to 1.06 mm, with the retry 0.39 mm).
     """
 
     def __init__(
@@ -73,6 +76,8 @@ class WristIk:
         max_iterations: int = 50,
         max_step_rad: float = 0.02,
         iterations_per_sample: int = 3,
+        retry_above_m: float = 2e-4,
+        retry_iterations: int = 12,
     ) -> None:
         if not joints:
             raise ValueError("the IK chain needs at least one joint")
@@ -87,6 +92,8 @@ class WristIk:
             raise ValueError(f"iterations_per_sample must be at least 1, got {iterations_per_sample}")
         self.iterations_per_sample = iterations_per_sample
         self.max_step_rad = max_step_rad
+        self.retry_above_m = retry_above_m
+        self.retry_iterations = retry_iterations
         self._qadr = kinematics.qpos_address(self.joints)
         self._dof = kinematics.dof_address(self.joints)
         self._lo, self._hi = kinematics.limits(self.joints)
@@ -184,6 +191,9 @@ class WristIk:
             if other_adr is not None and other_path_rad is not None:
                 self.kinematics.data.qpos[other_adr] = other_path_rad[i]
             result = self.solve(point, q, rest, None if i == 0 else self.iterations_per_sample)
+            if i > 0 and result.error_m > self.retry_above_m:  # near a limit: a few more, only here
+                more = self.solve(point, result.q_rad, rest, self.retry_iterations)
+                result = IkResult(more.q_rad, more.error_m, result.iterations + more.iterations)
             if i > 0 and np.max(np.abs(result.q_rad - q)) > self.max_step_rad:
                 bounded = q + np.clip(result.q_rad - q, -self.max_step_rad, self.max_step_rad)
                 result = IkResult(bounded, float(np.linalg.norm(point - self.position(bounded))), result.iterations)

@@ -97,7 +97,9 @@ class _Active:
 
 class LimbController:
     """Parameters: ``limb`` (one of :data:`LIMBS`), the shared ``planner``, ``period_s`` [s],
-    ``delay_s`` (command-to-servo delay the lead compensates [s]) and ``state_timeout_s`` [s]."""
+    ``delay_s`` (command-to-servo delay the lead compensates [s]) and ``state_timeout_s`` [s];
+    ``background``: plans in a child process (``plan_process`` if given, already spawned: then the
+    caller waits for it with :meth:`wait_ready`; else one spawned and waited for here)."""
 
     def __init__(
         self,
@@ -109,6 +111,7 @@ class LimbController:
         background: bool = False,
         plan_allowance_s: float = PLAN_ALLOWANCE_S,
         take_up_lead_s: float = TAKE_UP_LEAD_S,
+        plan_process: PlanProcess | None = None,
     ) -> None:
         if limb not in LIMBS:
             raise ValueError(f"limb {limb!r} is not one of {list(LIMBS)}")
@@ -141,8 +144,12 @@ class LimbController:
         self.take_up_lead_ns = round(take_up_lead_s * 1e9)
         self.plans_late = 0
         """Plans not ready at their due tick (the tick waited for them)."""
-        self._worker = PlanProcess(self._planning()) if background else None
+        self._worker = (plan_process or PlanProcess()) if background else None
         """The background mode's plans: a child process, so they never hold the tick's GIL."""
+        if self._worker is not None:
+            self._worker.configure(self._planning())
+            if plan_process is None:
+                self._worker.wait_ready()
         self.holding_since_ns: int | None = None
         self.last_goal_id = ""
         self._pending: list[StatusUpdate] = []
@@ -177,6 +184,11 @@ class LimbController:
         due = take_up_ns(checked.start_ns, now_ns, self.plan_allowance_ns, self.take_up_lead_ns)
         self.pending = _Pending(checked, self._worker.submit(checked), due)
         return out
+
+    def wait_ready(self) -> None:
+        """Block until the planning process is ready (background mode; at once otherwise)."""
+        if self._worker is not None:
+            self._worker.wait_ready()
 
     def close(self) -> None:
         """Stop the planning process (a plan under way is abandoned)."""

@@ -25,6 +25,7 @@ from schemas.robot import JointCommand, JointState
 from services.bus_api import Bus
 from services.limbs.controller import LimbController
 from services.limbs.kinematics import RobotKinematics
+from services.limbs.plan_process import PlanProcess
 from services.limbs.plans import MotionPlanner
 from services.motion.actions import ACTION_KINDS
 from services.motion.demonstrations.generator import generate_demonstrations
@@ -74,24 +75,31 @@ def human_model(cfg: LimbConfig) -> HumanMotionModel:
 
 
 def controller_for(cfg: LimbConfig, model: HumanMotionModel | None = None) -> LimbController:
+    """The limb's controller; its planning process is spawned first, so the process's imports
+    overlap the fitting here (call :meth:`LimbController.wait_ready` before the first tick)."""
+    plan_process = PlanProcess()
     conditioned: dict[str, TaskConditionedModel] = {}
     if cfg.conditioned:
         demos = generate_demonstrations(cfg.trials, seed=cfg.seed)
         conditioned = {str(kind): TaskConditionedModel(kind).fit(demos) for kind in ACTION_KINDS}
     planner = MotionPlanner(model or human_model(cfg), RobotKinematics(), cfg.period_s, conditioned)
     return LimbController(
-        GROUP_OF_LIMB[cfg.limb], planner, cfg.period_s, cfg.delay_s, cfg.state_timeout_s, background=True
-    )
+        GROUP_OF_LIMB[cfg.limb], planner, cfg.period_s, cfg.delay_s, cfg.state_timeout_s, background=True,
+        plan_process=plan_process,
+    )  # fmt: skip
 
 
 def run(bus: Bus, cfg: LimbConfig, stop: threading.Event, controller: LimbController | None = None) -> None:
     group = GROUP_OF_LIMB[cfg.limb]
-    ctrl = controller or controller_for(cfg)
     sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     states = bus.subscribe("sim/joint_states")
     goals = bus.subscribe("motion/goal/{limb}", group)
     command_pub = bus.publisher("cmd/joints/{group}", group)
     status_pub = bus.publisher("motion/status/{limb}", group)
+    # up before the (slow) model and planner: a lockstep master waits for the first tick instead
+    bus.ready()
+    ctrl = controller or controller_for(cfg)
+    ctrl.wait_ready()
     names = list(ctrl.joints)
     log.info("%s controller ready (joints %s)", cfg.limb, ", ".join(names))
     try:

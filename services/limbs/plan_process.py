@@ -8,8 +8,9 @@ executor's pipe. Results come back as futures. The computation is the same code 
 inputs as in the parent, so the plan is bit-identical whatever the timing
 (``tests/test_limbs_background_planning.py`` compares it with the in-tick plan).
 
-The constructor waits until the worker is up (imports, kinematics and planner built: a few
-seconds), so the first goal's plan is not late because of the start-up.
+The service spawns the worker first, so that its imports overlap the parent's own start-up, and
+waits until it has built its planner before its first tick (:meth:`PlanProcess.wait_ready`), so
+the first goal's plan is not late because of the start-up.
 """
 
 from __future__ import annotations
@@ -50,18 +51,19 @@ class LimbPlanning:
 _worker_state: tuple[LimbPlanning, MotionPlanner] | None = None
 
 
-def _start_worker(planning: LimbPlanning) -> None:
+def _import_planning() -> None:
+    """The worker's initialiser: the modules are imported by unpickling this function's module."""
+
+
+def _configure(planning: LimbPlanning) -> bool:
     global _worker_state
     planner = MotionPlanner(planning.human_model, RobotKinematics(), planning.planner_period_s, planning.conditioned)
     _worker_state = (planning, planner)
-
-
-def _ready() -> bool:
-    return _worker_state is not None
+    return True
 
 
 def _prepare(checked: CheckedGoal) -> PreparedGoal | GoalRefused:
-    assert _worker_state is not None, "the plan worker was not initialised"
+    assert _worker_state is not None, "the plan worker was not configured"
     p, planner = _worker_state
     return prepare_goal(
         checked, planner, p.limb, p.limits, p.period_s, p.delay_s, p.time_constants_s, p.inertia_terms_s2
@@ -69,17 +71,31 @@ def _prepare(checked: CheckedGoal) -> PreparedGoal | GoalRefused:
 
 
 class PlanProcess:
-    """One child process preparing ``planning.limb``'s goals, one at a time, in submission order."""
+    """One child process preparing one limb's goals, one at a time, in submission order.
 
-    def __init__(self, planning: LimbPlanning) -> None:
+    The process is spawned at construction and imports the planner's modules meanwhile (so that
+    overlaps the parent's own start-up); :meth:`configure` hands it the limb's planning and
+    :meth:`wait_ready` waits until it has built its planner."""
+
+    def __init__(self) -> None:
         self._executor = ProcessPoolExecutor(
-            1, mp_context=multiprocessing.get_context("spawn"), initializer=_start_worker, initargs=(planning,)
+            1, mp_context=multiprocessing.get_context("spawn"), initializer=_import_planning
         )
-        if not self._executor.submit(_ready).result(timeout=START_TIMEOUT_S):
-            raise RuntimeError(f"the {planning.limb} plan worker did not initialise")
+        self._configured: Future[bool] | None = None
+        self._executor.submit(bool)  # spawns the worker now
+
+    def configure(self, planning: LimbPlanning) -> None:
+        self._configured = self._executor.submit(_configure, planning)
+
+    def wait_ready(self, timeout_s: float = START_TIMEOUT_S) -> None:
+        """Block until the worker has built its planner (a few seconds; more on a loaded machine)."""
+        if self._configured is None or not self._configured.result(timeout=timeout_s):
+            raise RuntimeError("the plan worker was not configured: call configure() first")
 
     def submit(self, checked: CheckedGoal) -> Future[PreparedGoal | GoalRefused]:
-        """The goal's prepared plan (or its refusal), computed in the worker."""
+        """The goal's prepared plan (or its refusal), computed in the worker after its configuration."""
+        if self._configured is None:
+            raise RuntimeError("the plan worker was not configured: call configure() first")
         return self._executor.submit(_prepare, checked)
 
     def close(self) -> None:

@@ -26,11 +26,13 @@ WRIST_ABOVE_SPOT_M = 0.09
 HANDOVER_REACH = 0.85
 """For giving, the wrist is held out to this fraction of the arm's length from the shoulder (0.8
 left the arm 1 cm short of S1's handover: folded across the body, the elbow runs out of range)."""
-OBJECT_START_ROBOT_M = np.array([0.11, -0.07, -0.21])
+OBJECT_START_ROBOT_M = np.array([0.11, -0.07, -0.17])
 """The wrist holding the object at motion onset (after the grasp, in front of the right side) [m]
 ((0.17, −0.10, −0.18) until the placing spots came nearer: it lay 3 cm from P3, so placing right
-hardly moved; here in the same direction from the chest (32° right) but nearer the body: 10 cm
-from P3, 14 from P2, 21 from P1, the elbow at 83°)."""
+hardly moved; then (0.11, −0.07, −0.21), in the same direction from the chest (32° right) but
+nearer the body, where the right hand lay 15-32 mm inside the round table's top at the start of
+every plan: the table held the arm 1-3° off its reference, the wrist 10-15 mm off the path at
+onset; 4 cm higher the hand clears the table along all twelve plans)."""
 
 
 def _chest_origin_world() -> np.ndarray:
