@@ -22,7 +22,7 @@ In this process, on the same plans:
 - ``ik_ms_p99``: CPU time (this thread's, ``time.thread_time``) of one damped-least-squares step
   of the arm per path sample [ms] (warm-started from the previous sample's solution and limited
   to ``iterations_per_sample`` iterations, plus ``retry_iterations`` where the error is still
-  above ``retry_above_m``, as the planner's ``track`` does it), over the six
+  above ``retry_above_m``, ``WristIk.sample_step`` as the planner's ``track`` does it), over the six
   actions' mapped human wrist paths; ``ik_wall_ms_p99`` the same in wall time, which on the
   shared machine includes the time the process was not scheduled (0.1 ms steps taking 10-20 ms
   every 20 or so samples);
@@ -73,12 +73,11 @@ def ik_figures(model: HumanMotionModel) -> dict[str, object]:
         adr = planner.kinematics.qpos_address(torso)
         planner.kinematics.data.qpos[adr] = plan.joints_rad["torso"][0]
         q = rest = ik.solve(path[0], np.array([HOME_POSTURE.get(j, 0.0) for j in arm])).q_rad  # the start, once
+        retry = True
         for i, point in enumerate(path[1:], start=1):
             planner.kinematics.data.qpos[adr] = plan.joints_rad["torso"][i]
             started, cpu = time.perf_counter(), time.thread_time()
-            result = ik.solve(point, q, rest, ik.iterations_per_sample)
-            if result.error_m > ik.retry_above_m:  # as track() does near a joint limit
-                result = ik.solve(point, result.q_rad, rest, ik.retry_iterations)
+            result, retry = ik.sample_step(point, q, rest, retry)  # as track() does it
             q = result.q_rad
             times.append(1e3 * (time.thread_time() - cpu))
             walls.append(1e3 * (time.perf_counter() - started))
@@ -113,6 +112,7 @@ def loop_figures(model_path: Path, seconds: float, out_dir: Path) -> dict[str, o
             commanding.update(str(item.message.group) for item in subscriptions[0].drain())
             if commanding >= set(GROUP_OF_LIMB.values()):
                 origin.append(now)
+                subscriptions[0].close()
             return False
         k = len(sent)
         start = origin[0] + 2.0 + 3.5 * k

@@ -66,7 +66,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--actions", default=",".join(a.key for a in ALL_ACTIONS), help="comma-separated action keys")
     p.add_argument("--styles", default="human_like,minimum_jerk", help="comma-separated styles")
     p.add_argument("--spacing-s", type=float, default=3.5, help="sim time between movement starts [s]")
-    p.add_argument("--lead-s", type=float, default=1.5, help="goals are sent this long before their start [s]")
+    p.add_argument(
+        "--lead-s",
+        type=float,
+        default=2.0,
+        help="goals are sent this long before their start [s] (at least 1.25 s: the limbs take a goal up 1 s before its start when it arrives 0.25 s before that)",
+    )
     p.add_argument("--rescore", help="score this recording (and OUT's model file) instead of running")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument(

@@ -62,7 +62,8 @@ class WristIk:
     reach the solution would otherwise jump between branches), and, in :meth:`track`,
     ``retry_iterations`` more iterations on a sample whose error is still above ``retry_above_m``
     after ``iterations_per_sample`` (near a joint limit three were not enough: give left's mapped
-    path was followed to 1.06 mm, with the retry 0.39 mm).
+    path was followed to 1.06 mm, with the retry 0.39 mm), except along a stretch where a retry
+    did not help (out of reach: place left), see :meth:`sample_step`.
     """
 
     def __init__(
@@ -161,6 +162,23 @@ class WristIk:
         pull = self.rest_gain * to_rest_rad
         return step + pull - jac.T @ _solve3(jjt, 1e-9, jac @ pull)
 
+    def sample_step(
+        self, point_chest_m: np.ndarray, q_rad: np.ndarray, q_rest_rad: np.ndarray, retry: bool
+    ) -> tuple[IkResult, bool]:
+        """One sample of a tracked path: ``iterations_per_sample`` iterations from the previous
+        sample's ``q_rad``, and, if ``retry`` and the error is still above ``retry_above_m``,
+        ``retry_iterations`` more. Returns the result and whether to retry on the next sample: not
+        after a retry that did not get below ``retry_above_m`` (the path is out of reach there, and
+        more iterations only cost time) until a sample gets below it again."""
+        result = self.solve(point_chest_m, q_rad, q_rest_rad, self.iterations_per_sample)
+        if result.error_m <= self.retry_above_m:
+            return result, True
+        if not retry:
+            return result, False
+        more = self.solve(point_chest_m, result.q_rad, q_rest_rad, self.retry_iterations)
+        combined = IkResult(more.q_rad, more.error_m, result.iterations + more.iterations)
+        return combined, more.error_m <= self.retry_above_m
+
     def track(
         self,
         path_chest_m: np.ndarray,
@@ -187,13 +205,14 @@ class WristIk:
         rest = first.q_rad
         out, errors = np.empty((len(path), len(self.joints))), np.empty(len(path))
         q = rest
+        retry = True
         for i, point in enumerate(path):
             if other_adr is not None and other_path_rad is not None:
                 self.kinematics.data.qpos[other_adr] = other_path_rad[i]
-            result = self.solve(point, q, rest, None if i == 0 else self.iterations_per_sample)
-            if i > 0 and result.error_m > self.retry_above_m:  # near a limit: a few more, only here
-                more = self.solve(point, result.q_rad, rest, self.retry_iterations)
-                result = IkResult(more.q_rad, more.error_m, result.iterations + more.iterations)
+            if i == 0:
+                result = self.solve(point, q, rest)
+            else:
+                result, retry = self.sample_step(point, q, rest, retry)
             if i > 0 and np.max(np.abs(result.q_rad - q)) > self.max_step_rad:
                 bounded = q + np.clip(result.q_rad - q, -self.max_step_rad, self.max_step_rad)
                 result = IkResult(bounded, float(np.linalg.norm(point - self.position(bounded))), result.iterations)
