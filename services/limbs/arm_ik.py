@@ -62,8 +62,9 @@ class WristIk:
     reach the solution would otherwise jump between branches), and, in :meth:`track`,
     ``retry_iterations`` more iterations on a sample whose error is still above ``retry_above_m``
     after ``iterations_per_sample`` (near a joint limit three were not enough: give left's mapped
-    path was followed to 1.06 mm, with the retry 0.39 mm), except along a stretch where a retry
-    did not help (out of reach: place left), see :meth:`sample_step`.
+    path was followed to 1.06 mm, with the retry 0.78 mm; a retry from 0.2 mm on gave 0.39 mm but
+    put so many samples at 15 iterations that the step's p99 went from 0.26 to 0.67 ms), except
+    along a stretch where a retry did not help (out of reach: place left), see :meth:`sample_step`.
     """
 
     def __init__(
@@ -77,7 +78,7 @@ class WristIk:
         max_iterations: int = 50,
         max_step_rad: float = 0.02,
         iterations_per_sample: int = 3,
-        retry_above_m: float = 2e-4,
+        retry_above_m: float = 8e-4,
         retry_iterations: int = 12,
     ) -> None:
         if not joints:
