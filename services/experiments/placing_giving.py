@@ -39,6 +39,7 @@ from services.experiments.placing_giving_scores import (
     verdicts,
     wrist_path,
 )
+from services.limbs.controller import PLAN_ALLOWANCE_S, TAKE_UP_LEAD_S
 from services.limbs.kinematics import RobotKinematics
 from services.limbs.main import GROUP_OF_LIMB
 from services.limbs.plans import MotionPlanner
@@ -65,7 +66,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--actions", default=",".join(a.key for a in ALL_ACTIONS), help="comma-separated action keys")
     p.add_argument("--styles", default="human_like,minimum_jerk", help="comma-separated styles")
     p.add_argument("--spacing-s", type=float, default=3.5, help="sim time between movement starts [s]")
-    p.add_argument("--lead-s", type=float, default=1.5, help="goals are sent this long before their start [s]")
+    p.add_argument(
+        "--lead-s",
+        type=float,
+        default=2.0,
+        help="goals are sent this long before their start [s] (at least 1.25 s: the limbs take a goal up 1 s before its start when it arrives 0.25 s before that)",
+    )
     p.add_argument("--rescore", help="score this recording (and OUT's model file) instead of running")
     p.add_argument("--no-plots", action="store_true")
     p.add_argument(
@@ -130,6 +136,9 @@ def run(args: argparse.Namespace, model_path: Path, plan: list[Scheduled]) -> Pa
                 continue
             if now > start - 0.1:
                 raise RunFailed(f"sim time {now:.2f} s ran past goal {gid}'s send time (start {start:.2f} s)")
+            if now > start - TAKE_UP_LEAD_S - PLAN_ALLOWANCE_S:
+                print(f"  warning: goal {gid} sent at {now:.2f} s, too late for its take-up at "
+                      f"{start - TAKE_UP_LEAD_S:.2f} s: this run is not reproducible", flush=True)  # fmt: skip
             for name, group in GROUP_OF_LIMB.items():
                 pub = publishers[name]
                 pub.publish(MotionGoal(header=pub.header(round(now * 1e9), "chest"), goal_id=gid, limb=group,  # type: ignore[arg-type]

@@ -7,9 +7,9 @@ demonstrations per action with ``--seed``, deterministic), builds the iCub's kin
 tick (``ticks(bus, 0.005, stop, participant=limb)``) reads the newest ``sim/joint_states`` and the
 goals on ``motion/goal/{limb}``, steps :class:`~services.limbs.controller.LimbController`, and
 publishes ``cmd/joints/{group}`` and ``motion/status/{limb}``. A goal's plan is computed in a
-thread of its own while the ticks go on, and taken up at a tick fixed in sim time
-(``LimbController(background=True)``); the GIL's switch interval is cut to 0.5 ms so that thread
-delays a tick by at most that much.
+child process while the ticks go on (:mod:`services.limbs.plan_process`), and taken up at a tick
+fixed in sim time (``LimbController(background=True)``); the GIL's switch interval is cut to
+0.5 ms so that the bus's threads delay a tick by at most that much.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from schemas.robot import JointCommand, JointState
 from services.bus_api import Bus
 from services.limbs.controller import LimbController
 from services.limbs.kinematics import RobotKinematics
+from services.limbs.plan_process import PlanProcess
 from services.limbs.plans import MotionPlanner
 from services.motion.actions import ACTION_KINDS
 from services.motion.demonstrations.generator import generate_demonstrations
@@ -37,7 +38,7 @@ from services.ticks import ticks
 log = logging.getLogger("surrogate.limb")
 
 GIL_SWITCH_INTERVAL_S = 0.0005
-"""How long the planning thread may hold the GIL while the tick waits for it [s] (Python's default: 5 ms)."""
+"""How long another thread (the bus's deliveries) may hold the GIL while the tick waits for it [s] (Python's default: 5 ms)."""
 
 GROUP_OF_LIMB = {"eyes": "eyes", "head": "head", "torso": "torso", "arm": "right_arm"}
 """Service (and lockstep participant) name → the limb group it commands and reports on."""
@@ -74,24 +75,31 @@ def human_model(cfg: LimbConfig) -> HumanMotionModel:
 
 
 def controller_for(cfg: LimbConfig, model: HumanMotionModel | None = None) -> LimbController:
+    """The limb's controller; its planning process is spawned first, so the process's imports
+    overlap the fitting here (call :meth:`LimbController.wait_ready` before the first tick)."""
+    plan_process = PlanProcess()
     conditioned: dict[str, TaskConditionedModel] = {}
     if cfg.conditioned:
         demos = generate_demonstrations(cfg.trials, seed=cfg.seed)
         conditioned = {str(kind): TaskConditionedModel(kind).fit(demos) for kind in ACTION_KINDS}
     planner = MotionPlanner(model or human_model(cfg), RobotKinematics(), cfg.period_s, conditioned)
     return LimbController(
-        GROUP_OF_LIMB[cfg.limb], planner, cfg.period_s, cfg.delay_s, cfg.state_timeout_s, background=True
-    )
+        GROUP_OF_LIMB[cfg.limb], planner, cfg.period_s, cfg.delay_s, cfg.state_timeout_s, background=True,
+        plan_process=plan_process,
+    )  # fmt: skip
 
 
 def run(bus: Bus, cfg: LimbConfig, stop: threading.Event, controller: LimbController | None = None) -> None:
     group = GROUP_OF_LIMB[cfg.limb]
-    ctrl = controller or controller_for(cfg)
     sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
     states = bus.subscribe("sim/joint_states")
     goals = bus.subscribe("motion/goal/{limb}", group)
     command_pub = bus.publisher("cmd/joints/{group}", group)
     status_pub = bus.publisher("motion/status/{limb}", group)
+    # up before the (slow) model and planner: a lockstep master waits for the first tick instead
+    bus.ready()
+    ctrl = controller or controller_for(cfg)
+    ctrl.wait_ready()
     names = list(ctrl.joints)
     log.info("%s controller ready (joints %s)", cfg.limb, ", ".join(names))
     try:
