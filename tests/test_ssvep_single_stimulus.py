@@ -1,6 +1,7 @@
-"""A lone stimulus on offer (``stop`` while the robot acts): rest windows that the rule alone would
-take for a selection are rejected (idle references and a stricter threshold), a gaze still selects
-it, and with several stimuli the rule sees exactly the offered columns as before."""
+"""A lone stimulus on offer (``stop`` while the robot acts): by default stop is as easy to give alone
+as beside other stimuli (the rule's threshold, idle references); with the opt-in stricter threshold
+rest windows that the rule alone would take for a selection are rejected and a gaze still selects
+it; with several stimuli the rule sees exactly the offered columns as before."""
 
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ from test_ssvep_online import Session
 
 from services.eeg.stimuli import StimulusTiming
 from services.ssvep.decision import DecisionRule
-from services.ssvep.single_stimulus import offered_columns_z, single_stimulus_z
+from services.ssvep.online import OnlineDecoderConfig
+from services.ssvep.single_stimulus import STRICT_SINGLE_STIMULUS_THRESHOLD_Z, offered_columns_z, single_stimulus_z
 
 STOP = (StimulusTiming("stop", 10.0, 0.0),)
 
@@ -22,10 +24,27 @@ def test_the_lone_class_must_reach_the_threshold_and_lead_the_idle_references() 
     np.testing.assert_array_equal(offered_columns_z(z, [1, 3], 8.0, 2.0), [2.0, 4.0])  # several: unchanged
 
 
-def test_a_rest_window_the_rule_would_select_is_rejected_and_a_gaze_still_selects() -> None:
-    """Development subject 0 at rest for 2 min with stop alone on offer: the rule by itself issues a
-    false stop (z 8.7); the decoder issues none, and a gaze at stop is selected within 2.5 s."""
+def test_by_default_a_lone_stop_needs_only_the_rules_threshold() -> None:
+    """By default a lone stop needs only the rule's own threshold (the stricter bar is opt-in), and a
+    gaze at stop is selected within 2.5 s."""
     session = Session(seed=0)
+    assert session.decoder.cfg.single_stimulus_threshold_z is None
+    session.synth.show_stimuli(STOP, 0.0)
+    session.decoder.set_stimuli(2, STOP)
+    session.run_until(session.decoder.cfg.rest_calibration_s + 2.5)
+    assert session.decoder.rule.cfg.threshold_z < STRICT_SINGLE_STIMULUS_THRESHOLD_Z
+    start = session.now_s
+    session.synth.attend("stop", start)
+    session.run_until(start + 4.0)
+    picks = session.selections(start)
+    assert [s for _, s in picks] == ["stop"] and picks[0][0] - start <= 2.5
+
+
+def test_with_the_strict_threshold_a_rest_window_the_rule_would_select_is_rejected_and_a_gaze_still_selects() -> None:
+    """Development subject 0 at rest for 2 min with stop alone on offer: the rule by itself issues a
+    false stop (z 8.7); the decoder with the strict lone-stimulus threshold issues none, and a gaze
+    at stop is selected within 2.5 s."""
+    session = Session(seed=0, cfg=OnlineDecoderConfig(single_stimulus_threshold_z=STRICT_SINGLE_STIMULUS_THRESHOLD_Z))
     session.synth.show_stimuli(STOP, 0.0)
     session.decoder.set_stimuli(2, STOP)
     session.run_until(session.decoder.cfg.rest_calibration_s + 2.5 + 120.0)

@@ -93,6 +93,13 @@ class SsvepConfig(BaseModel):
         ge=0,
         description=f"no command this long after a command [s]; default per decoder: {_per_decoder('dead_time_s')}",
     )
+    single_stimulus_threshold_z: float | None = Field(
+        None,
+        gt=0,
+        description="z-score a lone stimulus on offer (stop while the robot acts) needs to vote; default: "
+        "the rule's --threshold-z, so stop is as easy to give alone; 8 rejects more rest windows but "
+        "misses lone stops (docs/bci.md)",
+    )
     sample_rate_hz: float = Field(_DEFAULTS.sample_rate_hz, gt=0, description="expected EEG sampling rate [Hz]")
 
     @field_validator("decoder")
@@ -140,6 +147,7 @@ class SsvepConfig(BaseModel):
             rest_refit_s=DEFAULT_REST_REFIT_S[self.decoder] if self.rest_refit_s is None else self.rest_refit_s,
             rest_history_s=max(self.rest_history_s, self.rest_calibration_s),
             decision=self.decision(),
+            single_stimulus_threshold_z=self.single_stimulus_threshold_z,
             model_path=self.model,
         )
 

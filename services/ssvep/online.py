@@ -44,7 +44,7 @@ from services.ssvep.fbcca import FilterBankCCA
 from services.ssvep.filterbank import FilterBankDesign, StreamingFilterBank
 from services.ssvep.model_file import ModelFileError, load_model, model_method
 from services.ssvep.normalization import CombinedRest
-from services.ssvep.single_stimulus import SINGLE_STIMULUS_THRESHOLD_Z, offered_columns_z
+from services.ssvep.single_stimulus import offered_columns_z
 from services.ssvep.templates import PhaseLockedTemplates
 from services.ssvep.window import SlidingWindow
 
@@ -95,9 +95,12 @@ class OnlineDecoderConfig:
     settle_s: float = 0.25
     """Filtered samples discarded after a filter reset (the filters' transient)."""
     decision: DecisionConfig = field(default_factory=DecisionConfig)
-    single_stimulus_threshold_z: float = SINGLE_STIMULUS_THRESHOLD_Z
-    """With one stimulus on offer, the z it must reach, and lead every calibrated frequency not on
-    offer by the rule's margin (:mod:`services.ssvep.single_stimulus`)."""
+    single_stimulus_threshold_z: float | None = None
+    """With one stimulus on offer, the z it must reach (``None``: the rule's own ``threshold_z``),
+    and lead every calibrated frequency not on offer by the rule's margin
+    (:mod:`services.ssvep.single_stimulus`). A stricter value
+    (:data:`~services.ssvep.single_stimulus.STRICT_SINGLE_STIMULUS_THRESHOLD_Z`) rejects rest windows
+    that the idle references let through, at the price of lone stops missed (docs/bci.md)."""
     hybrid_tails_s: tuple[float, ...] = (2.0, 1.75, 1.5, 1.25, 1.0)
     """``etrca+fbcca``, ``tdca+fbcca``: the template decoder scores the newest this many seconds of each window (each a
     part of the combined z-score, with filter-bank CCA on the whole window); lengths above the
@@ -332,8 +335,10 @@ class OnlineDecoder:
         cols = self._columns
         normalized = None if z is None else z[cols]
         selected = None
-        if z is not None and cols:  # one stimulus alone: idle references and a stricter threshold
-            seen = offered_columns_z(z, cols, self.cfg.single_stimulus_threshold_z, self.rule.cfg.margin_z)
+        if z is not None and cols:  # one stimulus alone: idle references (and a stricter threshold if set)
+            lone_z = self.cfg.single_stimulus_threshold_z
+            threshold = self.rule.cfg.threshold_z if lone_z is None else lone_z
+            seen = offered_columns_z(z, cols, threshold, self.rule.cfg.margin_z)
             selected = self.rule.update(seen, end_time_s)
         return WindowResult(
             end_time_s=end_time_s,

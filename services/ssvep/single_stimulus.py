@@ -9,8 +9,13 @@ experiments saw a false ``stop`` at z 7.2 with the user at rest. Two checks repl
   offered class must lead the best of them by the rule's ``margin_z``: a rest window that lifts
   every frequency's score (broadband activity, an artefact) is rejected, a real SSVEP lifts only
   its own frequency (and its harmonics, none of which is another calibrated frequency here);
-- **a stricter threshold**, ``threshold_z`` of :data:`SINGLE_STIMULUS_THRESHOLD_Z` instead of the
-  rule's: the price of a false command is a halted task, of a slower stop a fraction of a second.
+- optionally **a stricter threshold** (:data:`STRICT_SINGLE_STIMULUS_THRESHOLD_Z` instead of the
+  rule's; ``surrogate ssvep --single-stimulus-threshold-z``). Not the default: on development
+  seeds 0-7 it removed the one false stop in 2 min of rest but cut the lone stops selected within
+  8 s from 6/8 to 3/8, and a stop the user cannot give is worse next to a person than a task
+  halted by a false one. Lone stops need a better detector (e.g. a longer dwell, or a rest class
+  fitted from the calibration's rest); until then the stop stays as easy to give alone as beside
+  other stimuli.
 
 Only used with fewer than two stimuli on offer: with several the rule is unchanged (the BCI
 experiments' figures do not move).
@@ -22,9 +27,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-SINGLE_STIMULUS_THRESHOLD_Z = 8.0
-"""The z-score a lone stimulus must reach to vote (the rule's default is 5.5; the false stop seen
-in the raise-arm run of development seed 0 had 7.2)."""
+STRICT_SINGLE_STIMULUS_THRESHOLD_Z = 8.0
+"""The stricter z-score a lone stimulus may be asked to reach (the rule's default is 5.5; the false
+stop seen in the raise-arm run of development seed 0 had 7.2). Opt-in, see the module docstring."""
 
 
 def single_stimulus_z(z_all: np.ndarray, column: int, threshold_z: float, margin_z: float) -> np.ndarray:
