@@ -81,8 +81,13 @@ base = os.getpriority(os.PRIO_PROCESS, 0)
 lower_priority(7)
 late = []
 t = threading.Thread(target=lambda: late.append(os.getpriority(os.PRIO_PROCESS, 0))); t.start(); t.join()
+def niceness(tid):  # a joined thread's task can linger in the listing a moment after it ended
+    try:
+        return os.getpriority(os.PRIO_PROCESS, tid) - base
+    except ProcessLookupError:
+        return None
 tids = [int(t) for t in os.listdir("/proc/self/task")]
-print(base, sorted({os.getpriority(os.PRIO_PROCESS, tid) - base for tid in tids}), late[0] - base)
+print(base, sorted({n for n in map(niceness, tids) if n is not None}), late[0] - base)
 """
     out = subprocess.run(
         [sys.executable, "-c", script],
