@@ -68,11 +68,28 @@ def _queue_settings(conf: zenoh.Config) -> None:
         conf.insert_json5(f"transport/link/tx/queue/size/{priority}", str(TX_QUEUE_BATCHES))
 
 
-def _client_config(cfg: BusConfig) -> zenoh.Config:
+INGRESS_CAPS_ID = "surrogate_ingress_caps"
+"""The ``id`` of the ``downsampling`` entry :attr:`BusConfig.ingress_rate_caps` adds (a config
+file may carry entries of its own, which are kept)."""
+
+
+def ingress_downsampling(caps: dict[str, float]) -> dict[str, object]:
+    """Zenoh 1.x ``downsampling`` entry: every ``put`` received on a key of ``caps`` (full keys,
+    namespace included) passes at most its rate [Hz], each key on its own."""
+    rules = [{"key_expr": key, "freq": float(caps[key])} for key in sorted(caps)]
+    return {"id": INGRESS_CAPS_ID, "flows": ["ingress"], "messages": ["put"], "rules": rules}
+
+
+def client_config(cfg: BusConfig) -> zenoh.Config:
+    """The Zenoh config a session of ``cfg`` opens with: its config file (or Zenoh's defaults)
+    with the bus's settings on top."""
     try:
         conf = zenoh.Config.from_file(str(cfg.config_file)) if cfg.config_file else zenoh.Config()
     except zenoh.ZError as exc:
         raise BusError(f"Zenoh config {cfg.config_file} is not valid: {exc}") from exc
+    if cfg.ingress_rate_caps:
+        own = [e for e in json.loads(conf.get_json("downsampling")) if e.get("id") != INGRESS_CAPS_ID]
+        conf.insert_json5("downsampling", json.dumps([*own, ingress_downsampling(cfg.ingress_rate_caps)]))
     conf.insert_json5("mode", json.dumps(cfg.mode))
     if cfg.connect:
         conf.insert_json5("connect/endpoints", json.dumps(list(cfg.connect)))
@@ -92,7 +109,7 @@ class ZenohBus(Bus):
         # in lockstep every publish blocks: a callback that publishes must not do so on the receive
         # thread, which would then stop reading what the router sends (services/delivery.py)
         self._delivery.inline_callbacks = not cfg.lockstep
-        conf = _client_config(cfg)
+        conf = client_config(cfg)
         try:
             self.session = zenoh.open(conf)
         except zenoh.ZError as exc:
@@ -316,7 +333,7 @@ class BareZenoh:
 
     def __init__(self, cfg: BusConfig) -> None:
         try:
-            self.session = zenoh.open(_client_config(cfg))
+            self.session = zenoh.open(client_config(cfg))
         except zenoh.ZError as exc:
             raise BusError(f"could not open a Zenoh session ({cfg.describe()}): {exc}") from exc
         self._entities: list[zenoh.Subscriber | zenoh.Publisher] = []

@@ -41,6 +41,19 @@ class BusConfig(BaseModel):
     block_latest: bool = False
     """Publish ``latest`` keys blocking too, as lossless ones are: for a bulk publisher that wants
     every message delivered (replay), not for a control loop (a stalled subscriber would slow it)."""
+    ingress_rate_caps: dict[str, float] = {}
+    """Full key → the most samples a second this session receives of it, each key on its own
+    (Zenoh's ``downsampling`` interceptor on ingress, see :func:`services.bus.client_config`): the
+    samples above the cap are dropped inside Zenoh before any Python code runs, and no other
+    session of the router loses one. Used by the Foxglove bridge's image session."""
+
+    @field_validator("ingress_rate_caps")
+    @classmethod
+    def _check_caps(cls, value: dict[str, float]) -> dict[str, float]:
+        bad = {key: hz for key, hz in value.items() if not hz > 0}
+        if bad:
+            raise ValueError(f"an ingress rate cap must be > 0 Hz, got {bad}")
+        return value
 
     @field_validator("namespace")
     @classmethod

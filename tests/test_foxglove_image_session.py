@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 
 from schemas.registry import topic
-from services.bus import open_bus
+from services.bus import INGRESS_CAPS_ID, client_config, ingress_downsampling, open_bus
 from services.config import BusConfig
-from services.foxglove.image_session import RULE_ID, downsampled_config, downsampling_entry, open_image_bus
+from services.foxglove.image_session import image_rate_caps, open_image_bus
 
 RGB, DEPTH, JOINTS = (
     topic(name).key("surrogate") for name in ("sim/camera/rgb", "sim/camera/depth", "sim/joint_states")
@@ -22,28 +22,37 @@ RGB, DEPTH, JOINTS = (
 
 
 def test_the_entry_names_every_image_key_once_at_the_cap_on_ingress_puts() -> None:
-    entry = downsampling_entry([RGB, DEPTH, RGB], 30)
+    entry = ingress_downsampling(image_rate_caps([RGB, DEPTH, RGB], 30))
     assert entry == {
-        "id": RULE_ID,
+        "id": INGRESS_CAPS_ID,
         "flows": ["ingress"],
         "messages": ["put"],
         "rules": [{"key_expr": DEPTH, "freq": 30.0}, {"key_expr": RGB, "freq": 30.0}],
     }
     with pytest.raises(ValueError, match="> 0 Hz"):
-        downsampling_entry([RGB], 0)
+        image_rate_caps([RGB], 0)
+    with pytest.raises(ValueError, match="> 0 Hz"):
+        BusConfig(ingress_rate_caps={RGB: 0.0})
 
 
 def test_a_config_file_keeps_its_own_settings_and_downsampling_entries(tmp_path: Path) -> None:
     own = {"id": "site_rule", "flows": ["egress"], "messages": ["put"], "rules": [{"key_expr": "x/**", "freq": 1.0}]}
     base = tmp_path / "client.json5"
     base.write_text(json.dumps({"metadata": {"name": "foxglove-test"}, "downsampling": [own]}))
-    conf = downsampled_config(base, [RGB], 12.5)
+    conf = client_config(BusConfig(config_file=base, ingress_rate_caps={RGB: 12.5}))
     entries = json.loads(conf.get_json("downsampling"))
-    assert [e["id"] for e in entries] == ["site_rule", RULE_ID]
+    assert [e["id"] for e in entries] == ["site_rule", INGRESS_CAPS_ID]
     assert entries[1]["rules"] == [{"key_expr": RGB, "freq": 12.5}]
     assert json.loads(conf.get_json("metadata")) == {"name": "foxglove-test"}
-    again = downsampled_config(base, [DEPTH], 5)  # the bridge's entry replaced, never doubled
-    assert [e["id"] for e in json.loads(again.get_json("downsampling"))] == ["site_rule", RULE_ID]
+    without = client_config(BusConfig(config_file=base))  # no caps: the file's entries alone
+    assert [e["id"] for e in json.loads(without.get_json("downsampling"))] == ["site_rule"]
+    again = tmp_path / "written_back.json5"  # a config holding the bus's own entry: replaced, never doubled
+    again.write_text(str(conf))
+    twice = json.loads(
+        client_config(BusConfig(config_file=again, ingress_rate_caps={DEPTH: 5.0})).get_json("downsampling")
+    )
+    assert [e["id"] for e in twice] == ["site_rule", INGRESS_CAPS_ID]
+    assert twice[1]["rules"] == [{"key_expr": DEPTH, "freq": 5.0}]
 
 
 def _count(bus, key: str, counts: dict[str, list[int]]):  # type: ignore[no-untyped-def]
