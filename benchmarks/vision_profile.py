@@ -86,7 +86,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     from services.memory_bus import MemoryBus
-    from services.vision.main import VisionConfig, VisionNode
+    from services.vision.config import VisionConfig
+    from services.vision.main import VisionNode
     from tests.test_vision_service import PERIOD_NS, Camera
 
     frames = user_frames(args.frames)

@@ -15,9 +15,10 @@ from schemas.vision import Detection, Detections, MemorisedObjects
 from services.memory_bus import MemoryBus
 from services.sim.camera import Intrinsics
 from services.vision.carried import Measurement, carried_box, carry
+from services.vision.config import VisionConfig
 from services.vision.detectors import FrameContext
 from services.vision.frame_inputs import pose_matrix
-from services.vision.main import VisionConfig, VisionNode, wire_pose
+from services.vision.main import VisionNode, wire_pose
 from services.vision.slam import se3
 from tests.test_vision_service import BASE_FROM_CAMERA, ODOM_FROM_BASE, PERIOD_NS, Camera
 from tests.vision_synthetic import INTRINSICS, marker_pose, render_marker

@@ -16,8 +16,9 @@ from schemas.robot import Odometry
 from schemas.vision import Detections, MemorisedObjects
 from services.image_codec import compressed_depth, compressed_rgb
 from services.memory_bus import MemoryBus
+from services.vision.config import VisionConfig
 from services.vision.frame_inputs import pose_matrix
-from services.vision.main import VisionConfig, VisionNode, wire_pose
+from services.vision.main import VisionNode, wire_pose
 from services.vision.slam import se3
 from tests.vision_synthetic import INTRINSICS, marker_pose, render_marker
 

@@ -12,8 +12,9 @@ from schemas.vision import Detections, MemorisedObjects
 from services.camera.noise import apply_camera_noise
 from services.camera.noise_config import CameraNoiseConfig
 from services.memory_bus import MemoryBus
+from services.vision.config import VisionConfig
 from services.vision.frame_inputs import pose_matrix
-from services.vision.main import VisionConfig, VisionNode
+from services.vision.main import VisionNode
 from tests.test_vision_service import PERIOD_NS, Camera
 
 pytestmark = pytest.mark.slow

@@ -38,7 +38,6 @@ import time
 from collections import Counter
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from schemas.base import Pose, Quaternion, Time, Vector3
 from schemas.foxglove import CameraCalibration, CompressedImage, FrameTransforms, PoseInFrame, PosesInFrame, RawImage
@@ -48,6 +47,7 @@ from services.bus_api import Bus
 from services.runtime import service_main
 from services.ticks import ticks
 from services.vision.carried import Measurement, carry
+from services.vision.config import VisionConfig
 from services.vision.detector_worker import HeavyJob
 from services.vision.detectors import (
     DETECTORS,
@@ -75,31 +75,6 @@ MAP_FRAME = "map"
 HMD_MARKER = f"marker_{HMD_MARKER_ID}"
 MAX_WAITING_FRAMES = 4
 """Frames held for odometry that has not arrived yet (each then processed, or skipped with the reason)."""
-
-
-class VisionConfig(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    rate_hz: float = Field(default=15.0, gt=0, description="ticks per second of sim time (the camera's rate)")
-    participant: str = Field(default="vision", pattern=r"^[a-z0-9_]+$", description="lockstep participant name")
-    detectors: str = Field(
-        default="marker,can,forearm", description="comma-separated detector names (services/vision/detectors.py)"
-    )
-    heavy_latency_frames: int = Field(
-        default=3, ge=1, description="lockstep: a heavy detector's result is taken this many frames after its frame"
-    )
-    carry_s: float = Field(
-        default=1.0, ge=0, description="a heavy detector's last result is reported in later frames for this long [s]"
-    )
-    heavy_nice: int = Field(
-        default=5, ge=0, le=19, description="scheduling niceness added to the heavy detectors' threads"
-    )
-    slam: bool = Field(
-        default=True, description="RGB-D SLAM; --no-slam: the camera pose from odometry and encoders only"
-    )
-    memory_drift_m_per_sqrt_s: float = Field(
-        default=0.002, ge=0, description="memorised position σ growth while unseen"
-    )
 
 
 def wire_pose(matrix: np.ndarray) -> Pose:
