@@ -19,7 +19,6 @@ import logging
 import queue
 import threading
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 from schemas.base import Message
@@ -37,6 +36,7 @@ from services.sim.grasp import ContactGrasp
 from services.sim.outputs import SimOutputs
 from services.sim.pacing import Pacer
 from services.sim.physics import Simulation
+from services.sim.schedule import Schedule
 from services.sim.tick_timing import TickTiming
 from services.sim.wrench import WristWrench
 from services.subscription import RateLimitedLog, Received
@@ -48,22 +48,6 @@ class LockstepStartError(RuntimeError):
 
 
 log = logging.getLogger("surrogate.sim")
-
-
-@dataclass
-class _Schedule:
-    """Fires every ``period_s`` of sim time."""
-
-    period_s: float
-    next_s: float = 0.0
-
-    def due(self, now_s: float) -> bool:
-        if now_s + 1e-9 < self.next_s:
-            return False
-        self.next_s += self.period_s
-        if self.next_s <= now_s:  # never queue up missed slots
-            self.next_s = now_s + self.period_s
-        return True
 
 
 class SimNode:
@@ -99,9 +83,9 @@ class SimNode:
         self.state_period_ns = round(1e9 / cfg.state_rate_hz)
         self.render_period_ns = round(1e9 / cfg.camera_rate_hz)
         self._schedules = {
-            "state": _Schedule(1.0 / cfg.state_rate_hz),
-            "tf": _Schedule(1.0 / cfg.tf_rate_hz),
-            "grasp": _Schedule(1.0 / cfg.grasp_rate_hz),
+            "state": Schedule(1.0 / cfg.state_rate_hz),
+            "tf": Schedule(1.0 / cfg.tf_rate_hz),
+            "grasp": Schedule(1.0 / cfg.grasp_rate_hz),
         }
         self.gate = LockstepGate(bus, self.state_period_ns, cfg.lockstep_timeout_s) if cfg.lockstep else None
         self.stats = {"steps": 0, "states": 0, "publish_s": 0.0, "physics_s": 0.0, "lockstep_wait_s": 0.0}
