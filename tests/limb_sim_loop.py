@@ -13,8 +13,9 @@ import numpy as np
 
 from schemas.base import Header
 from schemas.planner import MotionGoal
-from services.limbs.controller import LIMBS, LimbController, StatusUpdate
+from services.limbs.controller import LIMBS, LimbController
 from services.limbs.plans import MotionPlanner
+from services.limbs.status import StatusUpdate
 from services.sim.physics import Simulation
 from sim import layout as L
 from sim.joints import ALL_JOINTS, LIMB_JOINTS

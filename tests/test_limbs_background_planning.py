@@ -10,9 +10,10 @@ from limb_fixtures import human_model, planner
 
 from schemas.base import Header, Pose, Vector3
 from schemas.planner import MotionGoal
-from services.limbs.controller import LimbController, StatusUpdate
+from services.limbs.controller import LimbController
 from services.limbs.kinematics import RobotKinematics
 from services.limbs.plans import MotionPlanner
+from services.limbs.status import StatusUpdate
 from sim.joints import ALL_JOINTS, HOME_POSTURE
 
 MS = 1_000_000

@@ -39,10 +39,10 @@ from services.experiments.placing_giving_scores import (
     verdicts,
     wrist_path,
 )
-from services.limbs.controller import PLAN_ALLOWANCE_S, TAKE_UP_LEAD_S
 from services.limbs.kinematics import RobotKinematics
 from services.limbs.main import GROUP_OF_LIMB
 from services.limbs.plans import MotionPlanner
+from services.limbs.take_up import PLAN_ALLOWANCE_S, TAKE_UP_LEAD_S
 from services.motion.actions import ACTION_KINDS, ALL_ACTIONS, Action
 from services.motion.demonstrations.generator import generate_demonstrations
 from services.motion.human_model import HumanMotionModel

@@ -49,31 +49,11 @@ from services.limbs.rate_limits import (
     within_rate_limits,
 )
 from services.limbs.servo_lead import lead_compensated, servo_inertia_terms_s2, servo_time_constants_s
+from services.limbs.status import StatusUpdate
+from services.limbs.take_up import PLAN_ALLOWANCE_S, TAKE_UP_LEAD_S, take_up_ns
 from sim.joints import HOME_POSTURE, LIMB_JOINTS
 
 LIMBS = ("eyes", "head", "torso", "right_arm")
-PLAN_ALLOWANCE_S = 0.25
-"""Sim time a background plan is given before the tick that takes it up [s] (the arm's plan takes
-about 0.1 s of wall time on a quiet core)."""
-TAKE_UP_LEAD_S = 1.0
-"""A goal is taken up this long before its start when it arrives early enough [s]: the take-up
-tick (and with it the lead-in) is then fixed by the goal's start alone, not by when it arrived."""
-
-
-def take_up_ns(start_ns: int, arrival_ns: int, allowance_ns: int, lead_ns: int) -> int:
-    """The tick a goal is taken up at: ``start − lead`` when that leaves the plan its allowance
-    after the arrival (independent of the arrival), else ``arrival + allowance``, never after the start."""
-    return min(start_ns, max(start_ns - lead_ns, arrival_ns + allowance_ns))
-
-
-@dataclass(frozen=True)
-class StatusUpdate:
-    """What goes out on ``motion/status/{limb}``."""
-
-    goal_id: str
-    state: str
-    progress: float = 0.0
-    detail: str = ""
 
 
 @dataclass

@@ -31,11 +31,12 @@ from schemas.planner import MotionGoal
 from services.limbs.eye_commands import eyes_towards
 from services.limbs.goals import GoalRefused
 from services.limbs.kinematics import RobotKinematics
+from services.limbs.status import StatusUpdate
 from services.limbs.vor import eye_angles_towards
 from sim.joints import LIMB_JOINTS
 
 if TYPE_CHECKING:
-    from services.limbs.controller import LimbController, StatusUpdate
+    from services.limbs.controller import LimbController
 
 LOOK_LIMBS = ("head", "eyes")
 LOOK_FRAMES = ("", "chest")
@@ -138,8 +139,6 @@ class LookHold:
         """This tick's command (k,) [rad]; appends ``succeeded`` to ``out`` when the look arrives."""
         command, arrived = self._command(held, measured, velocity)
         if arrived:
-            from services.limbs.controller import StatusUpdate
-
             out.append(StatusUpdate(self.goal_id, "succeeded", 1.0, "looking at the point; holding it"))
         return command
 
@@ -173,8 +172,6 @@ def take_look_goal(ctrl: LimbController, goal: MotionGoal, now_ns: int) -> list[
     """The controller's part of a look goal: refuse it, or end the running or pending goal and
     hold the look (the controller's :meth:`~services.limbs.controller.LimbController.step` then
     takes its command from ``ctrl.look``)."""
-    from services.limbs.controller import StatusUpdate
-
     try:
         if ctrl.holding_since_ns is not None:
             raise LookRefused("holding: no recent sim/joint_states, so no goal can start until they are back")
