@@ -12,9 +12,9 @@ import logging
 import threading
 from collections import Counter
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Generic, TypeVar
+from typing import TYPE_CHECKING
 
-from schemas.base import Header, Message
+from schemas.base import Message
 from schemas.registry import (
     DEFAULT_NAMESPACE,
     Topic,
@@ -26,15 +26,13 @@ from schemas.registry import (
     topic,
 )
 from services.binary_form import BinaryField, BinaryFormError, binary_encoding, binary_field, standard_json
-from services.codec import encode_parts
 from services.delivery import Delivery
 from services.key_match import key_matches
+from services.publisher import Publisher
 from services.subscription import RateLimitedLog, Received, Subscription
 
 if TYPE_CHECKING:
     from services.clock import SimClock
-
-M = TypeVar("M", bound=Message)
 
 log = logging.getLogger("surrogate.bus")
 
@@ -49,34 +47,6 @@ SampleFeed = Callable[[str, bytes, BinaryField | None], None]
 in the standard form."""
 LivelinessCallback = Callable[[str, bool], None]
 """``(service, alive)`` when a liveliness token appears or goes."""
-
-
-class Publisher(Generic[M]):
-    """Typed publisher for one concrete key: checks the type, serialises once, numbers headers."""
-
-    def __init__(self, bus: Bus, topic: Topic, key: str) -> None:
-        self.topic = topic
-        self.key = key
-        self._bus = bus
-        self._seq = 0
-        self._lock = threading.Lock()
-        self.published = 0
-
-    def header(self, stamp_ns: int, frame_id: str = "") -> Header:
-        """A header with this publisher's next sequence number."""
-        with self._lock:
-            seq = self._seq
-            self._seq += 1
-        return Header(stamp_ns=stamp_ns, frame_id=frame_id, seq=seq)
-
-    def publish(self, message: M) -> None:
-        """Send ``message``; in the binary form if its model has a binary field."""
-        payload, binary = encode_parts(self.topic, self.key, message)
-        if binary is None:
-            self._bus.put_raw(self.key, payload, self.topic)
-        else:
-            self._bus.put_binary(self.key, payload, binary, self.topic)
-        self.published += 1
 
 
 ROLES = ("service", "evaluator", "user_standin")
