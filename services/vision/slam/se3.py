@@ -7,8 +7,7 @@ A pose ``T_a_b`` (4, 4) maps points of frame ``b`` into frame ``a``. A *right* p
 
 from __future__ import annotations
 
-import math
-
+import mujoco
 import numpy as np
 
 
@@ -95,27 +94,13 @@ def quaternion_xyzw_to_rotation(q: np.ndarray) -> np.ndarray:
 
 
 def rotation_to_quaternion_xyzw(rotation: np.ndarray) -> np.ndarray:
-    """Unit quaternion ``[x, y, z, w]`` (w ≥ 0) of a rotation (3, 3): Shepperd's method (the
-    largest of the four components is taken from the diagonal, the others from the off-diagonal
-    terms; stable for every angle). Plain floats: ~20× faster than SciPy's ``from_matrix`` on
-    one matrix, which the service calls for every pose it publishes."""
-    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(rotation, float)[:3, :3].tolist()
-    trace = m00 + m11 + m22
-    if trace >= max(m00, m11, m22):
-        w = 0.5 * math.sqrt(max(1.0 + trace, 0.0))
-        x, y, z = (m21 - m12) / (4 * w), (m02 - m20) / (4 * w), (m10 - m01) / (4 * w)
-    elif m00 >= m11 and m00 >= m22:
-        x = 0.5 * math.sqrt(max(1.0 + m00 - m11 - m22, 0.0))
-        y, z, w = (m01 + m10) / (4 * x), (m02 + m20) / (4 * x), (m21 - m12) / (4 * x)
-    elif m11 >= m22:
-        y = 0.5 * math.sqrt(max(1.0 - m00 + m11 - m22, 0.0))
-        x, z, w = (m01 + m10) / (4 * y), (m12 + m21) / (4 * y), (m02 - m20) / (4 * y)
-    else:
-        z = 0.5 * math.sqrt(max(1.0 - m00 - m11 + m22, 0.0))
-        x, y, w = (m02 + m20) / (4 * z), (m12 + m21) / (4 * z), (m10 - m01) / (4 * z)
-    norm = math.sqrt(x * x + y * y + z * z + w * w)
-    sign = 1.0 if w >= 0 else -1.0
-    return np.array([x, y, z, w]) * (sign / norm)
+    """Unit quaternion ``[x, y, z, w]`` (w ≥ 0) of a rotation (3, 3), by MuJoCo's ``mju_mat2Quat``
+    (already a dependency; ~20× faster than SciPy's ``from_matrix`` on one matrix, which the
+    service calls for every pose it publishes). MuJoCo's ``[w, x, y, z]`` is reordered here."""
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(rotation, dtype=float)[:3, :3].reshape(-1))
+    xyzw = np.array([q[1], q[2], q[3], q[0]])
+    return -xyzw if xyzw[3] < 0 else xyzw
 
 
 def translation_error_m(estimate: np.ndarray, truth: np.ndarray) -> float:
